@@ -1,0 +1,6 @@
+"""sphsw_ti: the well-balanced SPH–FV hybrid scheme for 1D shallow water, on Taichi."""
+from .runtime import init
+from .simulation import Simulation
+
+__all__ = ["Simulation", "init"]
+__version__ = "0.1.0"

@@ -1,0 +1,318 @@
+"""Exact solutions of the 1D shallow-water equations with topography.
+
+    h_t + (hu)_x = 0
+    (hu)_t + (hu^2 + g h^2 / 2)_x = -g h Z_x
+
+Pure numpy, vectorized over ``x``.  Every function returns float64 arrays of
+the shape of ``x``.  Sources:
+
+* Stoker, *Water Waves*, 1957 (wet dam break: rarefaction + shock);
+* Ritter, Z. Ver. Dtsch. Ing. 36, 1892 (dry dam break);
+* Goutal & Maurel, *Proc. 2nd Workshop on Dam-Break Wave Simulation*, 1997,
+  as collected in SWASHES (Delestre et al., Int. J. Numer. Meth. Fluids 72,
+  2013) (steady flows over a bump);
+* Thacker, J. Fluid Mech. 107, 1981 (planar surface in a parabolic bowl).
+"""
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "stoker_middle_state",
+    "dam_break",
+    "bump_topography",
+    "bump_steady",
+    "bump_shock_position",
+    "thacker_topography",
+    "thacker_planar",
+    "thacker_period",
+    "lake_at_rest",
+]
+
+
+def _arrays(*a):
+    """Return float64 ndarrays (0-d for scalar input), never numpy scalars."""
+    return tuple(np.asarray(v, dtype=np.float64) for v in a)
+
+
+# ---------------------------------------------------------------------------
+# Dam break (Stoker / Ritter)
+# ---------------------------------------------------------------------------
+
+def stoker_middle_state(h_left, h_right, g=9.81):
+    """Middle state ``(h_m, u_m, s)`` of the Stoker dam break, h_left > h_right > 0.
+
+    h_m solves  2 (sqrt(g h_l) - sqrt(g h_m)) = (h_m - h_r) sqrt(g/2 (1/h_m + 1/h_r)),
+    i.e. the 1-rarefaction invariant u + 2 sqrt(g h) = 2 sqrt(g h_l) equals the
+    2-shock Hugoniot locus through (h_r, 0) (Stoker 1957).  Then
+    u_m = 2 (sqrt(g h_l) - sqrt(g h_m)) and the shock speed s = h_m u_m / (h_m - h_r).
+    Solved by bisection on [h_r, h_l] to machine precision plus a Newton polish.
+    """
+    hl, hr, g = float(h_left), float(h_right), float(g)
+    if not (hl > hr > 0.0):
+        raise ValueError("stoker_middle_state needs h_left > h_right > 0")
+    cl = math.sqrt(g * hl)
+
+    def f(h):  # decreasing in h, f(h_r) > 0 > f(h_l)
+        return 2.0 * (cl - math.sqrt(g * h)) - (h - hr) * math.sqrt(
+            0.5 * g * (1.0 / h + 1.0 / hr))
+
+    lo, hi = hr, hl
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if f(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    h = 0.5 * (lo + hi)
+    for _ in range(2):  # Newton polish (numerical derivative is enough here)
+        d = 1e-7 * h
+        df = (f(h + d) - f(h - d)) / (2.0 * d)
+        hn = h - f(h) / df
+        if lo <= hn <= hi:
+            h = hn
+    um = 2.0 * (cl - math.sqrt(g * h))
+    s = h * um / (h - hr)
+    return h, um, s
+
+
+def _dam_break_right_lower(xi, hl, hr, g):
+    """Self-similar profile h(xi), u(xi), xi = (x - x_dam)/t, for hl > hr >= 0."""
+    cl = math.sqrt(g * hl)
+    h = np.full_like(xi, hl)
+    u = np.zeros_like(xi)
+    rare_h = (2.0 * cl - xi) ** 2 / (9.0 * g)
+    rare_u = 2.0 / 3.0 * (cl + xi)
+    if hr == 0.0:  # Ritter: rarefaction down to the dry front at xi = 2 c_l
+        m = (xi >= -cl) & (xi <= 2.0 * cl)
+        h[m], u[m] = rare_h[m], rare_u[m]
+        dry = xi > 2.0 * cl
+        h[dry], u[dry] = 0.0, 0.0
+        return h, u
+    hm, um, s = stoker_middle_state(hl, hr, g)
+    cm = math.sqrt(g * hm)
+    m = (xi >= -cl) & (xi <= um - cm)
+    h[m], u[m] = rare_h[m], rare_u[m]
+    m = (xi > um - cm) & (xi < s)
+    h[m], u[m] = hm, um
+    m = xi >= s
+    h[m], u[m] = hr, 0.0
+    return h, u
+
+
+def dam_break(x, t, h_left, h_right, x_dam, g=9.81):
+    """Dam break (Riemann problem, u = 0 on both sides) -> ``(h, hu)``.
+
+    h_right > 0: Stoker (1957), left rarefaction
+        h = (2 c_l - xi)^2 / (9 g),  u = 2 (c_l + xi) / 3,   -c_l <= xi <= u_m - c_m,
+    a constant middle state (h_m, u_m) from :func:`stoker_middle_state`, and a
+    shock at xi = s; xi = (x - x_dam)/t, c = sqrt(g h).
+    h_right == 0: Ritter (1892), the same rarefaction on -c_l <= xi <= 2 c_l,
+    dry beyond the front x = x_dam + 2 sqrt(g h_left) t.
+    h_left < h_right is the mirror image (x -> 2 x_dam - x, hu -> -hu).
+    t == 0 returns the initial step (h_left for x < x_dam, h_right otherwise).
+    Valid until the waves reach the ends of the domain.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    t, hl, hr, g, x0 = float(t), float(h_left), float(h_right), float(g), float(x_dam)
+    if hl < 0.0 or hr < 0.0:
+        raise ValueError("water heights must be non-negative")
+    if t < 0.0:
+        raise ValueError("t must be non-negative")
+    if t == 0.0 or hl == hr:
+        h = np.where(x < x0, hl, hr).astype(np.float64)
+        return _arrays(h, np.zeros_like(h))
+    if hl > hr:
+        h, u = _dam_break_right_lower((x - x0) / t, hl, hr, g)
+        return _arrays(h, h * u)
+    # mirror: water on the right
+    h, u = _dam_break_right_lower((x0 - x) / t, hr, hl, g)
+    return _arrays(h, 0.0 - h * u)  # 0.0 - avoids -0.0
+
+
+# ---------------------------------------------------------------------------
+# Steady flow over a bump (Goutal & Maurel 1997 / SWASHES)
+# ---------------------------------------------------------------------------
+
+def bump_topography(x):
+    """Goutal-Maurel bump: Z = 0.2 - 0.05 (x - 10)^2 for 8 < x < 12, else 0."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.asarray(np.where((x > 8.0) & (x < 12.0), 0.2 - 0.05 * (x - 10.0) ** 2, 0.0),
+                      dtype=np.float64)
+
+
+def _critical_depth(q, g):
+    return (q * q / g) ** (1.0 / 3.0)
+
+
+def _bernoulli_root(e, q, g, branch):
+    """Root h of h + q^2/(2 g h^2) = e (vectorized over e) on one branch.
+
+    ``branch='sub'``: h in [h_c, e]; ``branch='super'``: h in [q/sqrt(2 g e), h_c].
+    Where e < 1.5 h_c (no root) e is raised to 1.5 h_c, giving h = h_c.
+    Bisection to machine precision.
+    """
+    e = np.asarray(e, dtype=np.float64)
+    hc = _critical_depth(q, g)
+    e = np.maximum(e, 1.5 * hc)
+    k = q * q / (2.0 * g)
+    if branch == "sub":
+        lo, hi = np.full_like(e, hc), e.copy()
+        sign = 1.0  # F(h) = h + k/h^2 - e increasing on this branch
+    elif branch == "super":
+        lo, hi = q / np.sqrt(2.0 * g * e), np.full_like(e, hc)
+        sign = -1.0  # decreasing
+    else:
+        raise ValueError(branch)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        F = sign * (mid + k / (mid * mid) - e)
+        above = F > 0.0  # root is below mid
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+        if np.all(hi - lo <= 4.0 * np.finfo(np.float64).eps * hi):
+            break
+    return 0.5 * (lo + hi)
+
+
+def _conjugate_depth(h1, q, g):
+    """Belanger conjugate depth h2 = h1/2 (sqrt(1 + 8 Fr1^2) - 1), Fr1 = q/(h1 sqrt(g h1))."""
+    fr2 = q * q / (g * h1 ** 3)
+    return 0.5 * h1 * (np.sqrt(1.0 + 8.0 * fr2) - 1.0)
+
+
+def _bump_regime(q, h_out, g):
+    q, h_out, g = float(q), float(h_out), float(g)
+    if q <= 0.0 or h_out <= 0.0:
+        raise ValueError("q and h_out must be positive")
+    hc = _critical_depth(q, g)
+    if h_out <= hc:
+        raise ValueError("h_out must be subcritical (h_out > (q^2/g)^(1/3))")
+    e_out = h_out + q * q / (2.0 * g * h_out ** 2)
+    e_c = 1.5 * hc + 0.2
+    return q, h_out, g, hc, e_out, e_c
+
+
+def bump_shock_position(q, h_out, g=9.81):
+    """Hydraulic-jump position of the bump flow, or None (no jump).
+
+    Transcritical case only (E_out < E_c, see :func:`bump_steady`): the jump
+    sits where the conjugate depth h2(h1(x)) of the supercritical depth h1
+    (energy E_c) equals the subcritical depth of the energy-E_out branch,
+    searched on the downstream slope 10 < x <= 12 (Z = 0 beyond, so the
+    mismatch is constant there).  None if subcritical everywhere, or if
+    h_out is below the conjugate depth all the way to the outlet.
+    """
+    q, h_out, g, hc, e_out, e_c = _bump_regime(q, h_out, g)
+    if e_out >= e_c:
+        return None
+    # the E_out subcritical branch exists only where Z <= E_out - 1.5 h_c
+    xa = 10.0 + math.sqrt((0.2 - (e_out - 1.5 * hc)) / 0.05)
+    if xa >= 12.0:
+        return None
+
+    def mismatch(xs):
+        z = bump_topography(xs)
+        h1 = _bernoulli_root(e_c - z, q, g, "super")
+        return _conjugate_depth(h1, q, g) - _bernoulli_root(e_out - z, q, g, "sub")
+
+    xs = np.linspace(xa, 12.0, 401)
+    d = mismatch(xs)
+    idx = np.nonzero((d[:-1] > 0.0) & (d[1:] <= 0.0))[0]
+    if idx.size == 0:
+        return None
+    lo, hi = float(xs[idx[0]]), float(xs[idx[0] + 1])
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if mismatch(np.array([mid]))[0] > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def bump_steady(x, q, h_out, g=9.81):
+    """Steady flow over the Goutal-Maurel bump on [0, 25] -> ``(h, hu)``, hu = q.
+
+    h solves the Bernoulli relation h + q^2/(2 g h^2) + Z(x) = E.  With
+    E_out = h_out + q^2/(2 g h_out^2), h_c = (q^2/g)^(1/3), E_c = 1.5 h_c + 0.2:
+
+    * E_out >= E_c: subcritical root with E = E_out everywhere;
+    * otherwise transcritical: subcritical root with E = E_c for x < 10,
+      h_c at x = 10, supercritical root with E = E_c for x > 10 up to the jump
+      (:func:`bump_shock_position`), subcritical root with E = E_out after it;
+      no jump -> supercritical to the outlet.
+
+    Goutal & Maurel (1997); SWASHES (Delestre et al. 2013), section 3.1.1.
+    Benchmarks: q = 4.42, h_out = 2 (subcritical); q = 1.53, h_out = 0.66
+    (transcritical, no shock); q = 0.18, h_out = 0.33 (shock near x = 11.66).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    q, h_out, g, hc, e_out, e_c = _bump_regime(q, h_out, g)
+    z = bump_topography(x)
+    if e_out >= e_c:
+        h = _bernoulli_root(e_out - z, q, g, "sub")
+    else:
+        xs = bump_shock_position(q, h_out, g)
+        h = _bernoulli_root(e_c - z, q, g, "sub")
+        down = x > 10.0
+        h = np.where(down, _bernoulli_root(e_c - z, q, g, "super"), h)
+        h = np.where(x == 10.0, hc, h)
+        if xs is not None:
+            after = x >= xs
+            h = np.where(after, _bernoulli_root(e_out - z, q, g, "sub"), h)
+    h = np.asarray(h, dtype=np.float64).reshape(x.shape)
+    return _arrays(h, np.full_like(h, q))
+
+
+# ---------------------------------------------------------------------------
+# Thacker planar surface in a parabolic bowl
+# ---------------------------------------------------------------------------
+
+def thacker_topography(x, a=1.0, h0=0.5, L=4.0):
+    """Parabolic bowl Z = h0 ((x - L/2)^2 / a^2 - 1) (Thacker 1981)."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.asarray(h0 * ((x - 0.5 * L) ** 2 / (a * a) - 1.0), dtype=np.float64)
+
+
+def thacker_period(a=1.0, h0=0.5, g=9.81):
+    """Oscillation period 2 pi / omega, omega = sqrt(2 g h0) / a."""
+    return 2.0 * math.pi * a / math.sqrt(2.0 * g * h0)
+
+
+def thacker_planar(x, t, a=1.0, h0=0.5, eta=0.5, L=4.0, g=9.81):
+    """Thacker (1981) planar free surface oscillating in the bowl -> ``(h, hu)``.
+
+    omega = sqrt(2 g h0)/a, u(t) = -eta omega sin(omega t) (uniform),
+    H(x, t) = (eta h0 / a^2) (2 (x - L/2) cos(omega t) - eta cos^2(omega t)),
+    h = max(H - Z, 0) = h0 (1 - (x - L/2 - eta cos(omega t))^2 / a^2) on the wet
+    interval |x - L/2 - eta cos(omega t)| <= a, 0 outside; hu = h u.
+    Derivation: H = A + B (x - L/2) with uniform U gives B' = 2 h0 U / a^2,
+    A' = -U B (mass) and U' = -g B (momentum).  The constant in A is chosen so
+    the wet width stays 2a (SWASHES 3.1.3 writes a different constant there).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    omega = math.sqrt(2.0 * g * h0) / a
+    c = math.cos(omega * float(t))
+    u = -eta * omega * math.sin(omega * float(t))
+    xi = x - 0.5 * L
+    H = (eta * h0 / (a * a)) * (2.0 * xi * c - eta * c * c)
+    h = np.maximum(H - thacker_topography(x, a, h0, L), 0.0)
+    return _arrays(h, h * u)
+
+
+# ---------------------------------------------------------------------------
+# Lake at rest
+# ---------------------------------------------------------------------------
+
+def lake_at_rest(x, H0, Z):
+    """Still water at surface level H0 over the bed Z: h = max(H0 - Z, 0), hu = 0."""
+    x = np.asarray(x, dtype=np.float64)
+    Z = np.broadcast_to(np.asarray(Z, dtype=np.float64), x.shape)
+    h = np.maximum(float(H0) - Z, 0.0)
+    return _arrays(h, np.zeros_like(h))

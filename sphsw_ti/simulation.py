@@ -1,0 +1,220 @@
+"""The user-facing ``Simulation``: validated inputs, a solver built from named parts, a run loop."""
+from __future__ import annotations
+
+import math
+import numbers
+import time
+
+import numpy as np
+
+from . import boundary, runtime
+from .fluxes import FLUXES
+from .integrators import STAGE_WEIGHTS
+from .smoothing import KERNELS, lattice_gradient
+
+DTYPES = ("f64", "f32")
+LOOPS = ("auto", "serial", "parallel")
+# Serial many-steps-per-launch beats per-step parallel launches below this size on the
+# 2-core machine this was measured on (``sphsw bench`` measures it again); see run().
+SERIAL_BELOW = 20_000
+
+
+def _choice(name, value, allowed):
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {sorted(allowed)}, got {value!r}")
+    return value
+
+
+def _finite_number(name, value, *, low=None, low_open=True, high=None):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    value = float(value)
+    if low is not None and (value <= low if low_open else value < low):
+        raise ValueError(f"{name} must be {'>' if low_open else '>='} {low}, got {value!r}")
+    if high is not None and value > high:
+        raise ValueError(f"{name} must be <= {high}, got {value!r}")
+    return value
+
+
+def _profile(name, value, x, *, nonnegative=False):
+    """A number, a callable of x, or an array of length n, as a finite float64 array."""
+    if callable(value):
+        try:
+            arr = value(x.copy())
+        except Exception as exc:  # a user callable failing is a bad parameter
+            raise ValueError(f"{name}: calling it on the particle positions failed: {exc}") from exc
+    else:
+        arr = value
+    try:
+        arr = np.asarray(arr, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, a callable of x, or an array of length {x.size}") from None
+    if arr.ndim == 0:
+        arr = np.full(x.size, float(arr))
+    if arr.shape != x.shape:
+        raise ValueError(f"{name} must have length n={x.size}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite everywhere (found NaN or Inf)")
+    if nonnegative and np.any(arr < 0.0):
+        raise ValueError(f"{name} must be >= 0 everywhere (min {arr.min():.3g})")
+    return arr
+
+
+class Simulation:
+    """Shallow water with topography by the well-balanced SPH–FV hybrid scheme.
+
+    Particles sit at ``x_i = a + (i + 1/2) dx``, ``dx = (b - a)/n``. ``topography``, ``h0`` and
+    ``hu0`` are each a number, a callable of ``x`` or an array of length ``n``. ``bc`` is one
+    boundary spec or ``(left, right)`` (see ``sphsw_ti.boundary``). ``dt=None`` adapts the step
+    to ``cfl`` (``dt * lambda_max * sum_k c_k = cfl``); a number fixes it. ``loop`` picks the
+    time loop: ``"serial"`` (many steps per kernel launch), ``"parallel"`` (a launch a step,
+    parallel loops) or ``"auto"``; both give the same numbers.
+    """
+
+    def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
+                 bc="wall", flux="hll", kernel="bell", kappa=3.0, cfl=0.9,
+                 integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto"):
+        # ---- validate everything before touching Taichi: nothing is half-built on error
+        try:
+            a, b = domain
+        except (TypeError, ValueError):
+            raise ValueError(f"domain must be a pair (a, b), got {domain!r}") from None
+        a = _finite_number("domain[0]", a)
+        b = _finite_number("domain[1]", b)
+        if not b > a:
+            raise ValueError(f"domain must have b > a, got ({a}, {b})")
+        _choice("flux", flux, FLUXES)
+        _choice("kernel", kernel, KERNELS)
+        _choice("integrator", integrator, STAGE_WEIGHTS)
+        _choice("arch", arch, runtime.ARCHS)
+        _choice("dtype", dtype, DTYPES)
+        _choice("loop", loop, LOOPS)
+        cfl = _finite_number("cfl", cfl, low=0.0, high=1.0)
+        g = _finite_number("g", g, low=0.0)
+        if dt is not None:
+            dt = _finite_number("dt", dt, low=0.0)
+        if isinstance(kappa, bool) or not isinstance(kappa, numbers.Real):
+            raise ValueError(f"kappa must be a number in (1, 16], got {kappa!r}")
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral):
+            raise ValueError(f"n must be an integer, got {n!r}")
+        n = int(n)
+        gradient = lattice_gradient(kernel, kappa, (b - a) / max(n, 1))
+        n_min = 2 * gradient.reach + 2
+        if not n_min <= n <= 200_000_000:
+            raise ValueError(f"n must be in [{n_min}, 2e8] for kernel={kernel!r}, kappa={kappa} "
+                             f"(the kernel reaches {gradient.reach} neighbours), got {n}")
+        left, right = boundary.parse_bc(bc)
+        dx = (b - a) / n
+        x = a + (np.arange(n) + 0.5) * dx
+        Z = _profile("topography", topography, x)
+        h = _profile("h0", h0, x, nonnegative=True)
+        hu = _profile("hu0", hu0, x)
+
+        self.domain, self.n, self.dx, self.g = (a, b), n, dx, g
+        self.options = dict(flux=flux, kernel=kernel, kappa=float(kappa), cfl=cfl,
+                            integrator=integrator, arch=arch, dtype=dtype, dt=dt, loop=loop,
+                            bc=(left.label, right.label))
+        self.gradient = gradient
+        self.x = x
+        self.z_datum = float(Z.min())      # internal Z = Z - z_datum >= 0 keeps H > 0 where wet
+        self._Z_user = Z
+        self._initial = (h.copy(), hu.copy())
+        self.backend = runtime.init(arch)
+        from .solver import HybridSolver
+        self.solver = HybridSolver(n=n, dx=dx, x0=a, Z_internal=Z - self.z_datum, gradient=gradient,
+                                   flux=flux, integrator=integrator, bc=(left, right), g=g,
+                                   dtype=dtype, h_scale=float(h.max()) if h.max() > 0 else 1.0)
+        self._np_real = np.float64 if dtype == "f64" else np.float32
+        self.solver.cfl[None] = cfl
+        self.solver.fixed_dt[None] = 0.0 if dt is None else dt
+        self.wall_time = 0.0
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self):
+        """Back to the initial state at t = 0."""
+        self.set_state(*self._initial)
+        self.solver.t[None] = 0.0
+        self.solver.steps[None] = 0
+        self.initial_mass = self.mass()
+
+    def set_state(self, h, hu):
+        """Overwrite ``h`` and ``hu`` (arrays of length n, user units); time is kept."""
+        h = _profile("h", h, self.x, nonnegative=True)
+        hu = _profile("hu", hu, self.x)
+        G = self.solver.G
+        pad = np.zeros(self.n + 2 * G, dtype=self._np_real)
+        pad[G:G + self.n] = h
+        self.solver.h.from_numpy(pad.copy())
+        pad[G:G + self.n] = np.where(h > 0.0, hu, 0.0)
+        self.solver.hu.from_numpy(pad)
+        self.solver.refresh_speed()
+
+    def _interior(self, field):
+        G = self.solver.G
+        return field.to_numpy()[G:G + self.n].astype(np.float64)
+
+    def state(self) -> dict:
+        """``x, Z, h, hu`` (float64 arrays, Z in the user's datum), ``t`` and ``steps``."""
+        return {"x": self.x.copy(), "Z": self._Z_user.copy(), "h": self._interior(self.solver.h),
+                "hu": self._interior(self.solver.hu), "t": float(self.solver.t[None]),
+                "steps": int(self.solver.steps[None])}
+
+    @property
+    def t(self) -> float:
+        return float(self.solver.t[None])
+
+    @property
+    def cfl(self) -> float:
+        return float(self.solver.cfl[None])
+
+    @cfl.setter
+    def cfl(self, value):
+        self.solver.cfl[None] = _finite_number("cfl", value, low=0.0, high=1.0)
+
+    def mass(self) -> float:
+        """``sum_i omega_i h_i`` over the real particles."""
+        return float(math.fsum(self._interior(self.solver.h))) * self.dx
+
+    def mass_drift(self) -> float:
+        """``|mass - initial mass| / initial mass`` (absolute where the initial mass is 0)."""
+        m0 = self.initial_mass
+        return abs(self.mass() - m0) / (m0 if m0 > 0 else 1.0)
+
+    # ------------------------------------------------------------------ time loop
+    @property
+    def loop(self) -> str:
+        """The time loop ``run`` uses: the requested one, or the measured default for ``auto``."""
+        if self.options["loop"] != "auto":
+            return self.options["loop"]
+        return "serial" if self.n < SERIAL_BELOW else "parallel"
+
+    def run(self, t_end: float, *, max_steps: int | None = None) -> "Simulation":
+        """Advance to exactly ``t_end`` (or until ``max_steps`` more steps); may be called again."""
+        t_end = _finite_number("t_end", t_end)
+        if t_end < self.t:
+            raise ValueError(f"t_end must be >= the current time {self.t}, got {t_end}")
+        budget = math.inf if max_steps is None else int(max_steps)
+        solver, start = self.solver, time.perf_counter()
+        chunk = 64
+        while self.t < t_end and budget > 0:
+            before = self.t
+            if self.loop == "serial":
+                steps = int(min(chunk, budget))
+                t0 = time.perf_counter()
+                done = solver.advance_serial(t_end, steps)
+                # aim at ~0.1 s per launch so Ctrl-C and callers stay responsive
+                chunk = int(min(max(chunk * 2 if time.perf_counter() - t0 < 0.05 else chunk, 1), 1 << 20))
+            else:
+                done = 0
+                while done < min(256, budget) and solver.step_parallel(t_end) < t_end:
+                    done += 1
+                done += 1
+            budget -= done
+            lam = float(solver.lam[None])
+            if not math.isfinite(lam) or self.t <= before:
+                raise FloatingPointError(
+                    f"the solution stopped being finite or advancing near t={self.t:.6g} "
+                    f"(lambda_max={lam}); lower cfl or check the initial state")
+        self.wall_time += time.perf_counter() - start
+        return self

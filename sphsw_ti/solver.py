@@ -1,0 +1,215 @@
+"""The well-balanced SPH–FV hybrid scheme on Taichi fields (scheme.md §2).
+
+For a pair of particles ``(L, R)`` (``x_L < x_R``) with free surfaces ``H = h + Z`` and
+fractions ``X = h / H`` a two-point flux ``F`` of the flat system gives ``(F^H, F^Hu)``; the
+upwind side of ``F^H`` gives ``X_LR`` and ``H_LR``. With the lattice pair coefficients
+``c_k`` (``smoothing.py``) and ``A[f]_i = sum_k c_k (f_{i,i+k} - f_{i-k,i})`` the step is
+
+    h_i'  = h_i  - dt A[X F^H]_i
+    hu_i' = hu_i - dt A[X F^Hu]_i + dt s_i
+    s_i   = g/2 A[X H^2 (1 - X)]_i - g Xbar_i H_i A[H (1 - X)]_i
+    Xbar_i = A[X^2]_i / (2 A[X - 1]_i)     (X_i where A[X - 1]_i is at round-off level)
+
+The poster's third source term carries ``sum_j omega_j W'_ij``, which is exactly zero on the
+lattice with ghosts, so it is not computed. Time loops: ``advance_serial`` runs many steps in
+one launch (every loop serial; wins at small n where a parallel dispatch costs ~90 µs) and
+``step_parallel`` runs one step with parallel loops. Both execute the same ``_one_step``.
+"""
+
+import numpy as np
+import taichi as ti
+
+from . import boundary
+from .fluxes import FLUXES
+from .integrators import STAGE_WEIGHTS
+
+
+@ti.data_oriented
+class HybridSolver:
+    """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
+
+    def __init__(self, *, n, dx, x0, Z_internal, gradient, flux, integrator, bc, g, dtype,
+                 h_scale):
+        self.n = int(n)
+        self.K = gradient.reach
+        self.G = self.K
+        self.real = {"f64": ti.f64, "f32": ti.f32}[dtype]
+        self.flux = FLUXES[flux]
+        self.stage_weights = STAGE_WEIGHTS[integrator]
+        self.left, self.right = bc
+        self.coeffs = gradient.coefficients
+        self.abs_sum = gradient.abs_sum
+        self.g_value = float(g)
+        eps = float(np.finfo(np.float64 if dtype == "f64" else np.float32).eps)
+        self.xbar_tol = 64.0 * eps * self.abs_sum
+        self.dry_eps2 = (1e-10 * h_scale) ** 2 if dtype == "f64" else (1e-5 * h_scale) ** 2
+        self.flat = bool(np.all(Z_internal == 0.0))
+
+        n_all, off = self.n + 2 * self.G, (-self.G,)
+        real = self.real
+        self.h = ti.field(real, n_all, offset=off)
+        self.hu = ti.field(real, n_all, offset=off)
+        self.Z = ti.field(real, n_all, offset=off)
+        n_buffers = 1 if len(self.stage_weights) <= 2 else 2
+        self.buffers = [(ti.field(real, n_all, offset=off), ti.field(real, n_all, offset=off))
+                        for _ in range(n_buffers)]
+        self.t = ti.field(ti.f64, ())
+        self.dt = ti.field(ti.f64, ())
+        self.lam = ti.field(real, ())
+        self.cfl = ti.field(ti.f64, ())
+        self.fixed_dt = ti.field(ti.f64, ())
+        self.steps = ti.field(ti.i64, ())
+
+        Z_all = np.empty(n_all)
+        Z_all[self.G:self.G + self.n] = Z_internal
+        for m in range(self.G):
+            Z_all[self.G - 1 - m] = Z_internal[boundary.ghost_source(self.left, -1, m, self.n)]
+            Z_all[self.G + self.n + m] = Z_internal[boundary.ghost_source(self.right, +1, m, self.n)]
+        self.Z.from_numpy(Z_all.astype(np.float64 if dtype == "f64" else np.float32))
+
+    # ---------------------------------------------------------------- pointwise pieces
+    @ti.func
+    def _velocity(self, h, hu):
+        """``u = hu / h``, desingularized on thin films as ``2 h hu / (h^2 + max(h^2, eps^2))``."""
+        u = ti.cast(0.0, self.real)
+        if h * h >= ti.static(self.dry_eps2):
+            u = hu / h
+        elif h > 0.0:
+            u = 2.0 * h * hu / (h * h + self.real(self.dry_eps2))
+        return u
+
+    @ti.func
+    def _wave_speed(self, h, hu, Z):
+        return ti.abs(self._velocity(h, hu)) + ti.sqrt(self.real(self.g_value) * (h + Z))
+
+    @ti.func
+    def _pair(self, hb: ti.template(), hub: ti.template(), L, R):
+        """Pair quantities ``(X F^H, X F^Hu, X H^2 (1-X), H (1-X), X^2, X - 1)`` for ``L < R``."""
+        g = self.real(self.g_value)
+        h_L, h_R = hb[L], hb[R]
+        H_L, H_R = h_L + self.Z[L], h_R + self.Z[R]
+        u_L, u_R = self._velocity(h_L, hub[L]), self._velocity(h_R, hub[R])
+        F_H, F_q = self.flux(H_L, u_L, H_R, u_R, g)
+        out = ti.Vector([F_H, F_q, 0.0, 0.0, 0.0, 0.0], dt=self.real)
+        if ti.static(not self.flat):
+            X_L = h_L / H_L if H_L > 0.0 else ti.cast(1.0, self.real)
+            X_R = h_R / H_R if H_R > 0.0 else ti.cast(1.0, self.real)
+            X, H = X_L, H_L
+            if F_H < 0.0:
+                X, H = X_R, H_R
+            out = ti.Vector([X * F_H, X * F_q, X * H * H * (1.0 - X), H * (1.0 - X), X * X, X - 1.0],
+                            dt=self.real)
+        return out
+
+    @ti.func
+    def _rates(self, hb: ti.template(), hub: ti.template(), i):
+        """``(dh/dt, dhu/dt)`` at particle ``i`` from the state in ``(hb, hub)``."""
+        acc = ti.Vector.zero(self.real, 6)
+        for k in ti.static(range(1, self.K + 1)):
+            acc += self.real(self.coeffs[k - 1]) * (
+                self._pair(hb, hub, i, i + k) - self._pair(hb, hub, i - k, i))
+        rate_h = -acc[0]
+        rate_hu = -acc[1]
+        if ti.static(not self.flat):
+            g = self.real(self.g_value)
+            H_i = hb[i] + self.Z[i]
+            X_i = hb[i] / H_i if H_i > 0.0 else ti.cast(1.0, self.real)
+            x_bar = X_i
+            if ti.abs(acc[5]) > self.real(self.xbar_tol):
+                x_bar = 0.5 * acc[4] / acc[5]
+            rate_hu = -acc[1] + 0.5 * g * acc[2] - g * x_bar * H_i * acc[3]
+        return rate_h, rate_hu
+
+    # ---------------------------------------------------------------- loops
+    @ti.func
+    def _fill_ghosts(self, hb: ti.template(), hub: ti.template()):
+        g = self.real(self.g_value)
+        boundary.fill_side(hb, hub, self.n, self.G, self.left, -1,
+                           self.real(self.left.value), g)
+        boundary.fill_side(hb, hub, self.n, self.G, self.right, +1,
+                           self.real(self.right.value), g)
+
+    @ti.func
+    def _stage(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
+               dst_hu: ti.template(), a: ti.template(), last: ti.template()):
+        """``dst = a u0 + (1 - a)(src + dt L(src))`` with ``u0 = (h, hu)``; tracks lambda if last."""
+        for i in range(self.n):
+            dt = ti.cast(self.dt[None], self.real)
+            rate_h, rate_hu = self._rates(src_h, src_hu, i)
+            h_new = src_h[i] + dt * rate_h
+            hu_new = src_hu[i] + dt * rate_hu
+            if ti.static(a != 0.0):
+                h_new = self.real(a) * self.h[i] + self.real(1.0 - a) * h_new
+                hu_new = self.real(a) * self.hu[i] + self.real(1.0 - a) * hu_new
+            if h_new <= 0.0:  # round-off below zero under the CFL bound; dry particles rest
+                h_new = 0.0
+                hu_new = 0.0
+            dst_h[i] = h_new
+            dst_hu[i] = hu_new
+            if ti.static(last):
+                ti.atomic_max(self.lam[None], self._wave_speed(h_new, hu_new, self.Z[i]))
+
+    @ti.func
+    def _copy_back(self, src_h: ti.template(), src_hu: ti.template()):
+        for i in range(self.n):
+            self.h[i] = src_h[i]
+            self.hu[i] = src_hu[i]
+            ti.atomic_max(self.lam[None], self._wave_speed(src_h[i], src_hu[i], self.Z[i]))
+
+    @ti.func
+    def _one_step(self, t_end):
+        """One time step of at most ``t_end - t``; lands exactly on ``t_end``."""
+        remaining = t_end - self.t[None]
+        dt = self.fixed_dt[None]
+        if dt <= 0.0:
+            lam = ti.cast(self.lam[None], ti.f64)
+            dt = remaining
+            if lam > 0.0:
+                dt = self.cfl[None] / (lam * ti.static(self.abs_sum))
+        finishing = dt >= remaining
+        if finishing:
+            dt = remaining
+        self.dt[None] = dt
+        self.lam[None] = 0.0
+        weights = ti.static(self.stage_weights)
+        stages = ti.static(len(weights))
+        bufs = ti.static(self.buffers)
+        for s in ti.static(range(stages)):
+            src = ti.static((self.h, self.hu) if s == 0 else bufs[(s - 1) % len(bufs)])
+            dst = ti.static((self.h, self.hu) if (s == stages - 1 and stages > 1)
+                            else bufs[s % len(bufs)])
+            self._fill_ghosts(src[0], src[1])
+            self._stage(src[0], src[1], dst[0], dst[1], weights[s], stages > 1 and s == stages - 1)
+        if ti.static(stages == 1):
+            self._copy_back(bufs[0][0], bufs[0][1])
+        if finishing:
+            self.t[None] = t_end
+        else:
+            self.t[None] += dt
+        self.steps[None] += 1
+
+    # ---------------------------------------------------------------- kernels
+    @ti.kernel
+    def advance_serial(self, t_end: ti.f64, max_steps: ti.i32) -> ti.i32:
+        """Up to ``max_steps`` steps towards ``t_end`` in one launch, every loop serial."""
+        done = 0
+        ti.loop_config(serialize=True)
+        for _ in range(max_steps):
+            if self.t[None] >= t_end:
+                break
+            self._one_step(t_end)
+            done += 1
+        return done
+
+    @ti.kernel
+    def step_parallel(self, t_end: ti.f64) -> ti.f64:
+        """One step with parallel particle loops; returns the new time."""
+        self._one_step(t_end)
+        return self.t[None]
+
+    @ti.kernel
+    def refresh_speed(self):
+        """Recompute ``lambda_max`` after the state was set from outside."""
+        self.lam[None] = 0.0
+        for i in range(self.n):
+            ti.atomic_max(self.lam[None], self._wave_speed(self.h[i], self.hu[i], self.Z[i]))
