@@ -68,12 +68,15 @@ class Simulation:
     boundary spec or ``(left, right)`` (see ``sphsw_ti.boundary``). ``dt=None`` adapts the step
     to ``cfl`` (``dt * lambda_max * sum_k c_k = cfl``); a number fixes it. ``loop`` picks the
     time loop: ``"serial"`` (many steps per kernel launch), ``"parallel"`` (a launch a step,
-    parallel loops) or ``"auto"``; both give the same numbers.
+    parallel loops) or ``"auto"``; both give the same numbers. ``specialize=False`` keeps the
+    general code path where a scene would let it be compiled away (flat topography), for
+    checking that both give the same numbers.
     """
 
     def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
                  bc="wall", flux="hll", kernel="bell", kappa=3.0, cfl=0.9,
-                 integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto"):
+                 integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto",
+                 specialize=True):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         try:
             a, b = domain
@@ -123,7 +126,8 @@ class Simulation:
         from .solver import HybridSolver
         self.solver = HybridSolver(n=n, dx=dx, x0=a, Z_internal=Z - self.z_datum, gradient=gradient,
                                    flux=flux, integrator=integrator, bc=(left, right), g=g,
-                                   dtype=dtype, h_scale=float(h.max()) if h.max() > 0 else 1.0)
+                                   dtype=dtype, h_scale=float(h.max()) if h.max() > 0 else 1.0,
+                                   specialize=bool(specialize))
         self._np_real = np.float64 if dtype == "f64" else np.float32
         self.solver.cfl[None] = cfl
         self.solver.fixed_dt[None] = 0.0 if dt is None else dt
@@ -136,6 +140,7 @@ class Simulation:
         self.set_state(*self._initial)
         self.solver.t[None] = 0.0
         self.solver.steps[None] = 0
+        self.solver.clipped_mass[None] = 0.0
         self.initial_mass = self.mass()
 
     def set_state(self, h, hu):
@@ -198,19 +203,19 @@ class Simulation:
         solver, start = self.solver, time.perf_counter()
         chunk = 64
         while self.t < t_end and budget > 0:
-            before = self.t
+            before, steps_before = self.t, int(solver.steps[None])
+            attempts = int(min(chunk, budget))
+            t0 = time.perf_counter()
             if self.loop == "serial":
-                steps = int(min(chunk, budget))
-                t0 = time.perf_counter()
-                done = solver.advance_serial(t_end, steps)
-                # aim at ~0.1 s per launch so Ctrl-C and callers stay responsive
-                chunk = int(min(max(chunk * 2 if time.perf_counter() - t0 < 0.05 else chunk, 1), 1 << 20))
+                solver.advance_serial(t_end, attempts)
             else:
-                done = 0
-                while done < min(256, budget) and solver.step_parallel(t_end) < t_end:
-                    done += 1
-                done += 1
-            budget -= done
+                for _ in range(attempts):
+                    if solver.step_parallel(t_end) >= t_end:
+                        break
+            # grow the chunk to ~0.05 s per round so Ctrl-C and callers stay responsive
+            if time.perf_counter() - t0 < 0.05:
+                chunk = min(chunk * 2, 1 << 20)
+            budget -= int(solver.steps[None]) - steps_before
             lam = float(solver.lam[None])
             if not math.isfinite(lam) or self.t <= before:
                 raise FloatingPointError(

@@ -29,7 +29,7 @@ class HybridSolver:
     """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
 
     def __init__(self, *, n, dx, x0, Z_internal, gradient, flux, integrator, bc, g, dtype,
-                 h_scale):
+                 h_scale, specialize=True):
         self.n = int(n)
         self.K = gradient.reach
         self.G = self.K
@@ -43,7 +43,7 @@ class HybridSolver:
         eps = float(np.finfo(np.float64 if dtype == "f64" else np.float32).eps)
         self.xbar_tol = 64.0 * eps * self.abs_sum
         self.dry_eps2 = (1e-10 * h_scale) ** 2 if dtype == "f64" else (1e-5 * h_scale) ** 2
-        self.flat = bool(np.all(Z_internal == 0.0))
+        self.flat = bool(specialize and np.all(Z_internal == 0.0))   # no source, X == 1
 
         n_all, off = self.n + 2 * self.G, (-self.G,)
         real = self.real
@@ -59,6 +59,7 @@ class HybridSolver:
         self.cfl = ti.field(ti.f64, ())
         self.fixed_dt = ti.field(ti.f64, ())
         self.steps = ti.field(ti.i64, ())
+        self.clipped_mass = ti.field(ti.f64, ())  # sum of -h clipped to 0 (times dx = mass added)
 
         Z_all = np.empty(n_all)
         Z_all[self.G:self.G + self.n] = Z_internal
@@ -103,21 +104,40 @@ class HybridSolver:
 
     @ti.func
     def _rates(self, hb: ti.template(), hub: ti.template(), i):
-        """``(dh/dt, dhu/dt)`` at particle ``i`` from the state in ``(hb, hub)``."""
+        """``(dh/dt, dhu/dt)`` at particle ``i`` from the state in ``(hb, hub)``.
+
+        The source is the poster's, rearranged with ``Xbar A[X - 1] = A[X^2] / 2``:
+
+            s = g/2 (A[X H^2 (1-X)] + H_i^2 A[X^2]) - g Xbar H_i (A[H (1-X)] + H_i A[X - 1])
+
+        The balance with the momentum flux at rest no longer runs through ``Xbar``; it only
+        multiplies the last bracket, which vanishes at rest. Where the ratio defining ``Xbar``
+        is ill-conditioned (denominator at round-off, or mixed-sign offsets cancelling), it is
+        clipped to the range of ``X`` around ``i``, so round-off is never amplified.
+        """
         acc = ti.Vector.zero(self.real, 6)
+        x_lo = ti.cast(0.0, self.real)      # range of X_ij - 1 over the pairs of i
+        x_hi = ti.cast(-1.0, self.real)
         for k in ti.static(range(1, self.K + 1)):
-            acc += self.real(self.coeffs[k - 1]) * (
-                self._pair(hb, hub, i, i + k) - self._pair(hb, hub, i - k, i))
+            right = self._pair(hb, hub, i, i + k)
+            left = self._pair(hb, hub, i - k, i)
+            acc += self.real(self.coeffs[k - 1]) * (right - left)
+            if ti.static(not self.flat):
+                x_lo = ti.min(x_lo, right[5], left[5])
+                x_hi = ti.max(x_hi, right[5], left[5])
         rate_h = -acc[0]
         rate_hu = -acc[1]
         if ti.static(not self.flat):
             g = self.real(self.g_value)
             H_i = hb[i] + self.Z[i]
             X_i = hb[i] / H_i if H_i > 0.0 else ti.cast(1.0, self.real)
+            x_lo = ti.min(x_lo + 1.0, X_i)
+            x_hi = ti.max(x_hi + 1.0, X_i)
             x_bar = X_i
             if ti.abs(acc[5]) > self.real(self.xbar_tol):
-                x_bar = 0.5 * acc[4] / acc[5]
-            rate_hu = -acc[1] + 0.5 * g * acc[2] - g * x_bar * H_i * acc[3]
+                x_bar = ti.min(ti.max(0.5 * acc[4] / acc[5], x_lo), x_hi)
+            rate_hu = (-acc[1] + 0.5 * g * (acc[2] + H_i * H_i * acc[4])
+                       - g * x_bar * H_i * (acc[3] + H_i * acc[5]))
         return rate_h, rate_hu
 
     # ---------------------------------------------------------------- loops
@@ -131,22 +151,26 @@ class HybridSolver:
 
     @ti.func
     def _stage(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
-               dst_hu: ti.template(), a: ti.template(), last: ti.template()):
-        """``dst = a u0 + (1 - a)(src + dt L(src))`` with ``u0 = (h, hu)``; tracks lambda if last."""
+               dst_hu: ti.template(), a: ti.template(), track_speed: ti.template()):
+        """``dst = u0 + (1 - a)(src + dt L(src) - u0)`` with ``u0 = (h, hu)``, the Shu–Osher
+        stage in increment form (no systematic mass drift from ``a + (1 - a) != 1`` in floating
+        point). ``clipped_mass`` sums what clipping ``h < 0`` to zero added (diagnostic)."""
         for i in range(self.n):
             dt = ti.cast(self.dt[None], self.real)
             rate_h, rate_hu = self._rates(src_h, src_hu, i)
             h_new = src_h[i] + dt * rate_h
             hu_new = src_hu[i] + dt * rate_hu
             if ti.static(a != 0.0):
-                h_new = self.real(a) * self.h[i] + self.real(1.0 - a) * h_new
-                hu_new = self.real(a) * self.hu[i] + self.real(1.0 - a) * hu_new
-            if h_new <= 0.0:  # round-off below zero under the CFL bound; dry particles rest
+                h_new = self.h[i] + self.real(1.0 - a) * (h_new - self.h[i])
+                hu_new = self.hu[i] + self.real(1.0 - a) * (hu_new - self.hu[i])
+            if h_new <= 0.0:  # below zero only by round-off under the CFL bound
+                if h_new < 0.0:
+                    ti.atomic_add(self.clipped_mass[None], -h_new)
                 h_new = 0.0
                 hu_new = 0.0
             dst_h[i] = h_new
             dst_hu[i] = hu_new
-            if ti.static(last):
+            if ti.static(track_speed):
                 ti.atomic_max(self.lam[None], self._wave_speed(h_new, hu_new, self.Z[i]))
 
     @ti.func
@@ -165,7 +189,7 @@ class HybridSolver:
             lam = ti.cast(self.lam[None], ti.f64)
             dt = remaining
             if lam > 0.0:
-                dt = self.cfl[None] / (lam * ti.static(self.abs_sum))
+                dt = self.cfl[None] / (lam * self.abs_sum)
         finishing = dt >= remaining
         if finishing:
             dt = remaining

@@ -1,0 +1,89 @@
+"""Bad input raises ValueError naming the parameter, before anything is built."""
+import numpy as np
+import pytest
+
+import sphsw_ti
+from sphsw_ti import solver as solver_module
+
+GOOD = dict(domain=(0.0, 10.0), n=50)
+
+BAD = [
+    (dict(h0=-1.0), "h0"),
+    (dict(h0=lambda x: np.where(x > 5, -0.1, 1.0)), "h0"),
+    (dict(h0=float("nan")), "h0"),
+    (dict(hu0=float("inf")), "hu0"),
+    (dict(topography=lambda x: np.where(x > 5, np.nan, 0.0)), "topography"),
+    (dict(topography=np.zeros(49)), "topography"),
+    (dict(h0=np.ones(51)), "h0"),
+    (dict(hu0=[1.0, 2.0]), "hu0"),
+    (dict(n=4), "n"),
+    (dict(n=5, kappa=6.0), "n"),
+    (dict(n=50.5), "n"),
+    (dict(domain=(1.0, 1.0)), "domain"),
+    (dict(domain=(2.0, 1.0)), "domain"),
+    (dict(domain=(0.0, float("inf"))), "domain"),
+    (dict(domain=5.0), "domain"),
+    (dict(cfl=0.0), "cfl"),
+    (dict(cfl=1.01), "cfl"),
+    (dict(cfl=-0.5), "cfl"),
+    (dict(bc="open"), "bc"),
+    (dict(bc=("wall", "periodic")), "bc"),
+    (dict(bc=({"discharge": "x"}, "wall")), "bc"),
+    (dict(bc=({"height": -1.0}, "wall")), "bc"),
+    (dict(bc=({"speed": 1.0}, "wall")), "bc"),
+    (dict(bc=("wall", "wall", "wall")), "bc"),
+    (dict(flux="roe"), "flux"),
+    (dict(kernel="gauss"), "kernel"),
+    (dict(kappa=1.0), "kappa"),
+    (dict(integrator="rk4"), "integrator"),
+    (dict(arch="tpu"), "arch"),
+    (dict(dtype="f16"), "dtype"),
+    (dict(loop="threads"), "loop"),
+    (dict(dt=-1e-3), "dt"),
+    (dict(g=0.0), "g"),
+]
+
+
+@pytest.mark.parametrize("override, name", BAD)
+def test_bad_input_names_the_parameter(override, name, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("the solver must not be built from invalid input")
+    monkeypatch.setattr(solver_module, "HybridSolver", refuse)
+    with pytest.raises(ValueError, match=name):
+        sphsw_ti.Simulation(**{**GOOD, **override})
+
+
+def test_good_input_of_each_form_is_accepted():
+    x = (np.arange(50) + 0.5) * 0.2
+    sim = sphsw_ti.Simulation(**GOOD, topography=np.sin(x), h0=lambda x: 2.0 - np.sin(x), hu0=0,
+                              bc=({"discharge": 0.5}, {"height": 2.0}))
+    st = sim.state()
+    assert st["h"] == pytest.approx(2.0 - np.sin(x)) and np.all(st["hu"] == 0.0)
+    assert st["Z"] == pytest.approx(np.sin(x)) and st["t"] == 0.0 and st["steps"] == 0
+
+
+def test_run_rejects_going_back_in_time():
+    sim = sphsw_ti.Simulation(**GOOD)
+    sim.run(0.1)
+    with pytest.raises(ValueError, match="t_end"):
+        sim.run(0.05)
+
+
+def test_run_lands_exactly_and_continues():
+    sim = sphsw_ti.Simulation(**GOOD, h0=lambda x: 1.0 + 0.1 * np.sin(x))
+    sim.run(0.3)
+    assert sim.state()["t"] == 0.3
+    steps = sim.state()["steps"]
+    sim.run(0.7)
+    assert sim.state()["t"] == 0.7 and sim.state()["steps"] > steps
+
+
+def test_serial_and_parallel_loops_agree_to_the_bit():
+    runs = []
+    for loop in ("serial", "parallel"):
+        sim = sphsw_ti.Simulation((0.0, 10.0), 300, topography=lambda x: 0.3 * np.cos(x),
+                                  h0=lambda x: np.where(x < 4.0, 1.5, 0.2), bc="wall", loop=loop)
+        sim.run(2.0)
+        runs.append(sim.state())
+    assert runs[0]["steps"] == runs[1]["steps"]
+    assert np.array_equal(runs[0]["h"], runs[1]["h"]) and np.array_equal(runs[0]["hu"], runs[1]["hu"])

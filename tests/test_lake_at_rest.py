@@ -1,0 +1,54 @@
+"""Well-balancing: the lake at rest is kept to round-off over rough, discontinuous topography."""
+import numpy as np
+import pytest
+
+import sphsw_ti
+from sphsw_ti.smoothing import KERNELS
+
+H0 = 2.0
+
+
+def rough_topography(seed, n):
+    """Piecewise-constant random steps plus white noise: discontinuous everywhere."""
+    rng = np.random.default_rng(seed)
+    steps = np.repeat(rng.uniform(0.0, 1.2, n // 10 + 1), 10)[:n]
+    return steps + rng.uniform(-0.3, 0.3, n) - 0.5   # negative values too: tests the datum shift
+
+
+@pytest.mark.parametrize("bc", ["wall", "periodic"])
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+@pytest.mark.parametrize("flux", ["hll", "rusanov"])
+def test_lake_at_rest_rough_topography(flux, kernel, bc):
+    n = 160
+    for seed in (1, 2, 3):
+        Z = rough_topography(seed, n)
+        sim = sphsw_ti.Simulation((0.0, 8.0), n, topography=Z, h0=H0 - Z, bc=bc, flux=flux,
+                                  kernel=kernel, kappa=3.0, cfl=0.9, integrator="ssprk2")
+        sim.run(40.0)
+        st = sim.state()
+        assert st["steps"] >= 2000
+        assert np.max(np.abs(st["h"] + st["Z"] - H0)) <= 1e-12
+        assert np.max(np.abs(st["hu"])) <= 1e-12
+
+
+@pytest.mark.parametrize("integrator", ["euler", "ssprk3"])
+@pytest.mark.parametrize("kappa", [2.0, 4.5])
+def test_lake_at_rest_other_integrators_and_reach(integrator, kappa):
+    n = 120
+    Z = rough_topography(7, n)
+    sim = sphsw_ti.Simulation((0.0, 6.0), n, topography=Z, h0=H0 - Z, bc="wall",
+                              kappa=kappa, integrator=integrator)
+    sim.run(20.0)
+    st = sim.state()
+    assert np.max(np.abs(st["h"] + st["Z"] - H0)) <= 1e-12
+    assert np.max(np.abs(st["hu"])) <= 1e-12
+
+
+def test_lake_at_rest_f32_is_kept_to_single_precision():
+    n = 120
+    Z = rough_topography(4, n)
+    sim = sphsw_ti.Simulation((0.0, 6.0), n, topography=Z, h0=H0 - Z, dtype="f32")
+    sim.run(10.0)
+    st = sim.state()
+    assert np.max(np.abs(st["h"] + st["Z"] - H0)) <= 5e-6
+    assert np.max(np.abs(st["hu"])) <= 5e-5
