@@ -1,0 +1,101 @@
+"""Result plots (matplotlib) from a ``<case>.npz`` written by ``runner.save_results``.
+
+Panels against x, one colour per chosen time: the free surface ``H = h + Z`` over the ground
+``Z`` (filled), the depth ``h``, the velocity ``u = hu/h`` (where wet) and, when the case has an
+exact solution, ``h - h_exact``; the exact solution is overlaid dashed in black.
+"""
+from pathlib import Path
+
+import numpy as np
+
+from . import cases
+from .render import GROUND
+
+
+def load_results(path) -> dict:
+    """The arrays of a results file, plus ``name`` (the case) and ``case_path`` (or '')."""
+    path = Path(path)
+    try:
+        with np.load(path) as data:
+            out = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such results file") from None
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a results .npz ({exc})") from None
+    missing = [k for k in ("x", "Z", "times", "h", "hu") if k not in out]
+    if missing:
+        raise ValueError(f"{path}: not a results .npz (missing {', '.join(missing)})")
+    out["name"] = str(out.get("case", path.stem))
+    out["case_path"] = str(out.get("case_path", ""))
+    return out
+
+
+def exact_solution(results):
+    """``(x, t) -> (h, hu)`` of the case behind ``results`` (its stored path, else the bundled case
+    of that name), or None where there is none."""
+    for candidate in (results["case_path"], cases.find(results["name"])):
+        if candidate and Path(candidate).is_file():
+            try:
+                return cases.load(candidate).setup().exact
+            except cases.CaseError:
+                return None
+    return None
+
+
+def pick_times(stored, wanted=None, limit=6):
+    """Indices of the stored times nearest to ``wanted`` (default: up to ``limit`` spread out)."""
+    stored = np.asarray(stored)
+    if wanted is None:
+        k = len(stored)
+        return list(range(k)) if k <= limit else sorted({round(i) for i in np.linspace(0, k - 1, limit)})
+    return sorted({int(np.argmin(np.abs(stored - t))) for t in wanted})
+
+
+def velocity(h, hu):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(h > 1e-8 * max(float(np.max(h)), 1e-300), hu / h, np.nan)
+
+
+def plot_results(path, *, times=None, out=None):
+    """Draw the result plots of ``path`` into ``out`` (default ``<npz stem>.png``); returns it."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    res = load_results(path)
+    x, Z, stored = res["x"], res["Z"], res["times"]
+    idx = pick_times(stored, times)
+    exact = exact_solution(res)
+    rows = 4 if exact is not None else 3
+    fig = Figure(figsize=(8.0, 2.2 * rows), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, 1, sharex=True)
+    ax_H, ax_h, ax_u = axes[:3]
+    span = max(float(np.max(res["h"][idx] + Z) - Z.min()), 1e-12)
+    ax_H.fill_between(x, Z.min() - 0.05 * span, Z, color=GROUND, lw=0)
+    colours = [f"C{k % 10}" for k in range(len(idx))]
+    for k, c in zip(idx, colours):
+        h, hu, t = res["h"][k], res["hu"][k], float(stored[k])
+        wet = h > 0
+        ax_H.plot(x, np.where(wet, h + Z, np.nan), color=c, lw=1.2, label=f"t = {t:.4g}")
+        ax_h.plot(x, h, color=c, lw=1.2)
+        ax_u.plot(x, velocity(h, hu), color=c, lw=1.2)
+        if exact is not None:
+            h_ex, hu_ex = (np.asarray(a, dtype=float) for a in exact(x, t))
+            ax_H.plot(x, np.where(h_ex > 0, h_ex + Z, np.nan), "k--", lw=0.8)
+            ax_h.plot(x, h_ex, "k--", lw=0.8)
+            ax_u.plot(x, velocity(h_ex, hu_ex), "k--", lw=0.8)
+            axes[3].plot(x, h - h_ex, color=c, lw=1.0)
+    ax_H.set_ylabel("H, Z")
+    ax_h.set_ylabel("h")
+    ax_u.set_ylabel("u")
+    if exact is not None:
+        axes[3].set_ylabel("h - h_exact")
+        axes[3].axhline(0.0, color="0.6", lw=0.6)
+        ax_H.plot([], [], "k--", lw=0.8, label="exact")
+    axes[-1].set_xlabel("x")
+    ax_H.legend(fontsize=7, loc="best")
+    ax_H.set_title(res["name"], fontsize=10)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    out = Path(out) if out is not None else Path(path).with_suffix(".png")
+    fig.savefig(out)
+    return out
