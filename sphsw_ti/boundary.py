@@ -7,7 +7,8 @@ Kinds, chosen per side:
 - ``"wall"``: mirror image, ``h_g = h_m``, ``hu_g = -hu_m``, ``Z_g = Z_m`` (m the mirror particle).
 - ``"periodic"``: copies from the other end (both sides must be periodic).
 - ``"transmissive"``: zero-gradient copy of the boundary particle.
-- ``{"discharge": q}``: inflow, ``hu_g = q`` (signed, +x direction), ``h_g`` copied from inside.
+- ``{"discharge": q}``: inflow, ``hu_g = q`` (signed, +x direction), ``h_g`` copied from inside
+  but at least the critical depth ``(q^2/g)^(1/3)`` (so inflow enters a dry channel).
 - ``{"height": h_b}``: outflow, ``h_g = h_b`` while the boundary particle is subcritical
   (``|u| < sqrt(g h)``), otherwise a free (transmissive) outflow; ``hu_g`` copied.
 """
@@ -97,7 +98,8 @@ def fill_side(h: ti.template(), hu: ti.template(), n, G: ti.template(), spec: ti
             h[ghost] = h[edge]
             hu[ghost] = hu[edge]
         elif ti.static(spec.kind == DISCHARGE):
-            h[ghost] = h[edge]
+            # at least the critical depth (q^2/g)^(1/3), so water enters a dry channel
+            h[ghost] = ti.max(h[edge], ti.pow(value * value / g, 1.0 / 3.0))
             hu[ghost] = value
         else:  # HEIGHT: imposed only while the outflow is subcritical
             h_e = h[edge]

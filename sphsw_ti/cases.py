@@ -24,7 +24,8 @@ from . import problems
 
 TOP_KEYS = {"description", "problem", "domain", "n", "t_end", "output_times", "bc",
             "parameters", "solver"}
-SOLVER_KEYS = {"flux", "kernel", "kappa", "cfl", "integrator", "dtype", "arch", "g", "dt", "loop"}
+SOLVER_KEYS = {"flux", "kernel", "kappa", "cfl", "integrator", "dtype", "arch", "g", "dt", "loop",
+               "order", "limiter", "shore_walls"}
 REQUIRED = ("description", "problem", "domain", "n", "t_end")
 CASES_DIR = Path(__file__).resolve().parent.parent / "cases"
 

@@ -10,6 +10,7 @@ import numpy as np
 from . import boundary, runtime
 from .fluxes import FLUXES
 from .integrators import STAGE_WEIGHTS
+from .limiters import LIMITERS
 from .smoothing import KERNELS, lattice_gradient
 
 DTYPES = ("f64", "f32")
@@ -68,7 +69,13 @@ class Simulation:
     boundary spec or ``(left, right)`` (see ``sphsw_ti.boundary``). ``dt=None`` adapts the step
     to ``cfl`` (``dt * lambda_max * sum_k c_k = cfl``); a number fixes it. ``loop`` picks the
     time loop: ``"serial"`` (many steps per kernel launch), ``"parallel"`` (a launch a step,
-    parallel loops) or ``"auto"``; both give the same numbers. ``specialize=False`` keeps the
+    parallel loops) or ``"auto"``; both give the same numbers. ``order=1`` (default) is the
+    poster's scheme; ``order=2`` adds a MUSCL reconstruction of ``(H, u, X)`` along each pair
+    with ``limiter`` ``"mc"`` or ``"minmod"`` (best measured with ``kappa=2``; it clips
+    ``h < 0`` at dry fronts above ``cfl`` ~0.5, so it is not yet the default).
+    ``shore_walls=True`` makes a pair whose dry member stands above the wet member's free
+    surface a wall for both: the lake at rest with emerged topography is then exact (tested at
+    ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default). ``specialize=False`` keeps the
     general code path where a scene would let it be compiled away (flat topography), for
     checking that both give the same numbers.
     """
@@ -76,7 +83,7 @@ class Simulation:
     def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
                  bc="wall", flux="hll", kernel="bell", kappa=3.0, cfl=0.9,
                  integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto",
-                 specialize=True):
+                 specialize=True, order=1, limiter="mc", shore_walls=False):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         try:
             a, b = domain
@@ -92,6 +99,9 @@ class Simulation:
         _choice("arch", arch, runtime.ARCHS)
         _choice("dtype", dtype, DTYPES)
         _choice("loop", loop, LOOPS)
+        _choice("limiter", limiter, LIMITERS)
+        if isinstance(order, bool) or order not in (1, 2):
+            raise ValueError(f"order must be 1 (the poster's scheme) or 2 (MUSCL along pairs), got {order!r}")
         cfl = _finite_number("cfl", cfl, low=0.0, high=1.0)
         g = _finite_number("g", g, low=0.0)
         if dt is not None:
@@ -102,7 +112,7 @@ class Simulation:
             raise ValueError(f"n must be an integer, got {n!r}")
         n = int(n)
         gradient = lattice_gradient(kernel, kappa, (b - a) / max(n, 1))
-        n_min = 2 * gradient.reach + 2
+        n_min = 2 * (gradient.reach + (order == 2)) + 2
         if not n_min <= n <= 200_000_000:
             raise ValueError(f"n must be in [{n_min}, 2e8] for kernel={kernel!r}, kappa={kappa} "
                              f"(the kernel reaches {gradient.reach} neighbours), got {n}")
@@ -115,7 +125,8 @@ class Simulation:
 
         self.domain, self.n, self.dx, self.g = (a, b), n, dx, g
         self.options = dict(flux=flux, kernel=kernel, kappa=float(kappa), cfl=cfl,
-                            integrator=integrator, arch=arch, dtype=dtype, dt=dt, loop=loop,
+                            integrator=integrator, order=order, limiter=limiter, arch=arch,
+                            dtype=dtype, dt=dt, loop=loop,
                             bc=(left.label, right.label))
         self.gradient = gradient
         self.x = x
@@ -127,7 +138,8 @@ class Simulation:
         self.solver = HybridSolver(n=n, dx=dx, x0=a, Z_internal=Z - self.z_datum, gradient=gradient,
                                    flux=flux, integrator=integrator, bc=(left, right), g=g,
                                    dtype=dtype, h_scale=float(h.max()) if h.max() > 0 else 1.0,
-                                   specialize=bool(specialize))
+                                   specialize=bool(specialize), order=order, limiter=limiter,
+                                   shore_walls=bool(shore_walls))
         self._np_real = np.float64 if dtype == "f64" else np.float32
         self.solver.cfl[None] = cfl
         self.solver.fixed_dt[None] = 0.0 if dt is None else dt

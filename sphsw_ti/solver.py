@@ -19,7 +19,7 @@ one launch (every loop serial; wins at small n where a parallel dispatch costs ~
 import numpy as np
 import taichi as ti
 
-from . import boundary
+from . import boundary, limiters
 from .fluxes import FLUXES
 from .integrators import STAGE_WEIGHTS
 
@@ -29,10 +29,13 @@ class HybridSolver:
     """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
 
     def __init__(self, *, n, dx, x0, Z_internal, gradient, flux, integrator, bc, g, dtype,
-                 h_scale, specialize=True):
+                 h_scale, specialize=True, order=1, limiter="minmod", shore_walls=False):
         self.n = int(n)
         self.K = gradient.reach
-        self.G = self.K
+        self.order = int(order)
+        self.shore_walls = bool(shore_walls)
+        self.limiter = limiter
+        self.G = self.K + (1 if self.order == 2 else 0)   # slopes of the outermost pair members
         self.real = {"f64": ti.f64, "f32": ti.f32}[dtype]
         self.flux = FLUXES[flux]
         self.stage_weights = STAGE_WEIGHTS[integrator]
@@ -44,6 +47,14 @@ class HybridSolver:
         self.xbar_tol = 64.0 * eps * self.abs_sum
         self.dry_eps2 = (1e-10 * h_scale) ** 2 if dtype == "f64" else (1e-5 * h_scale) ** 2
         self.flat = bool(specialize and np.all(Z_internal == 0.0))   # no source, X == 1
+        self.shore_depth = 1e-6 * h_scale
+        # Upper bound of the inflow ghosts' wave speed at the critical depth h_c = (q^2/g)^(1/3),
+        # |u| + sqrt(g (h_c + Z)) <= 2 (g |q|)^(1/3) + sqrt(g Z): the step stays bounded when the
+        # domain starts dry and at rest (lambda = 0 inside).
+        self.lam_floor = max([0.0] + [2.0 * (g * abs(spec.value)) ** (1.0 / 3.0)
+                                      + float(np.sqrt(g * Z_internal[0 if side < 0 else -1]))
+                                      for side, spec in ((-1, bc[0]), (1, bc[1]))
+                                      if spec.kind == boundary.DISCHARGE])
 
         n_all, off = self.n + 2 * self.G, (-self.G,)
         real = self.real
@@ -53,6 +64,10 @@ class HybridSolver:
         n_buffers = 1 if len(self.stage_weights) <= 2 else 2
         self.buffers = [(ti.field(real, n_all, offset=off), ti.field(real, n_all, offset=off))
                         for _ in range(n_buffers)]
+        if self.order == 2:
+            self.slope_H, self.slope_u, self.slope_X = (ti.field(real, n_all, offset=off)
+                                                        for _ in range(3))
+            self.near_shore = ti.field(ti.i8, n_all, offset=off)
         self.t = ti.field(ti.f64, ())
         self.dt = ti.field(ti.f64, ())
         self.lam = ti.field(real, ())
@@ -84,17 +99,66 @@ class HybridSolver:
         return ti.abs(self._velocity(h, hu)) + ti.sqrt(self.real(self.g_value) * (h + Z))
 
     @ti.func
-    def _pair(self, hb: ti.template(), hub: ti.template(), L, R):
-        """Pair quantities ``(X F^H, X F^Hu, X H^2 (1-X), H (1-X), X^2, X - 1)`` for ``L < R``."""
+    def _primitives(self, hb: ti.template(), hub: ti.template(), m):
+        """``(H, u, X)`` at particle ``m``; ``X = 1`` where ``H = 0`` (dry at the lowest point)."""
+        h = hb[m]
+        H = h + self.Z[m]
+        X = ti.cast(1.0, self.real)
+        if ti.static(not self.flat):
+            X = h / H if H > 0.0 else ti.cast(1.0, self.real)
+        return H, self._velocity(h, hub[m]), X
+
+    @ti.func
+    def _compute_slopes(self, hb: ti.template(), hub: ti.template()):
+        """Limited per-cell slopes of ``(H, u, X)`` from the nearest neighbours, for every
+        particle a pair can reach, and whether each stencil holds a (nearly) dry particle."""
+        for m in range(-self.K, self.n + self.K):
+            H0, u0, X0 = self._primitives(hb, hub, m - 1)
+            H1, u1, X1 = self._primitives(hb, hub, m)
+            H2, u2, X2 = self._primitives(hb, hub, m + 1)
+            limit = ti.static(limiters.LIMITERS[self.limiter])
+            self.slope_H[m] = limit(H2 - H1, H1 - H0)
+            self.slope_u[m] = limit(u2 - u1, u1 - u0)
+            self.slope_X[m] = limit(X2 - X1, X1 - X0)
+            self.near_shore[m] = ti.cast(ti.min(hb[m - 1], hb[m], hb[m + 1])
+                                         <= self.real(self.shore_depth), ti.i8)
+
+    @ti.func
+    def _pair(self, hb: ti.template(), hub: ti.template(), L, R, k: ti.template()):
+        """Pair quantities ``(X F^H, X F^Hu, X H^2 (1-X), H (1-X), X^2, X - 1)`` for ``L = R - k``.
+
+        Order 2: ``H``, ``u`` and ``X`` are extrapolated from both particles to the pair
+        midpoint with limited slopes and kept within the pair's range (MUSCL along the pair);
+        pairs whose slope stencils touch a (nearly) dry particle stay first order, which keeps
+        ``h >= 0`` at moving shorelines.
+        Dry banks (``shore_walls``): a pair whose dry member stands at or above the wet member's
+        free surface is a wall for both (the dry state is replaced by the mirror image of the wet one), so the
+        pair moves no mass and the lake at rest holds at a shoreline.
+        """
         g = self.real(self.g_value)
-        h_L, h_R = hb[L], hb[R]
-        H_L, H_R = h_L + self.Z[L], h_R + self.Z[R]
-        u_L, u_R = self._velocity(h_L, hub[L]), self._velocity(h_R, hub[R])
+        H_L, u_L, X_L = self._primitives(hb, hub, L)
+        H_R, u_R, X_R = self._primitives(hb, hub, R)
+        wall = 0
+        if ti.static(self.shore_walls and not self.flat):
+            if hb[R] <= 0.0 and hb[L] > 0.0 and self.Z[R] >= H_L:
+                H_R, u_R, X_R = H_L, -u_L, X_L
+                wall = 1
+            elif hb[L] <= 0.0 and hb[R] > 0.0 and self.Z[L] >= H_R:
+                H_L, u_L, X_L = H_R, -u_R, X_R
+                wall = 1
+        if ti.static(self.order == 2):
+            if wall == 0 and self.near_shore[L] == 0 and self.near_shore[R] == 0:
+                half = ti.static(0.5 * k)       # first order next to a shoreline
+                H_L, H_R = (limiters.between(H_L + half * self.slope_H[L], H_L, H_R),
+                            limiters.between(H_R - half * self.slope_H[R], H_L, H_R))
+                u_L, u_R = (limiters.between(u_L + half * self.slope_u[L], u_L, u_R),
+                            limiters.between(u_R - half * self.slope_u[R], u_L, u_R))
+                if ti.static(not self.flat):
+                    X_L, X_R = (limiters.between(X_L + half * self.slope_X[L], X_L, X_R),
+                                limiters.between(X_R - half * self.slope_X[R], X_L, X_R))
         F_H, F_q = self.flux(H_L, u_L, H_R, u_R, g)
         out = ti.Vector([F_H, F_q, 0.0, 0.0, 0.0, 0.0], dt=self.real)
         if ti.static(not self.flat):
-            X_L = h_L / H_L if H_L > 0.0 else ti.cast(1.0, self.real)
-            X_R = h_R / H_R if H_R > 0.0 else ti.cast(1.0, self.real)
             X, H = X_L, H_L
             if F_H < 0.0:
                 X, H = X_R, H_R
@@ -119,8 +183,8 @@ class HybridSolver:
         x_lo = ti.cast(0.0, self.real)      # range of X_ij - 1 over the pairs of i
         x_hi = ti.cast(-1.0, self.real)
         for k in ti.static(range(1, self.K + 1)):
-            right = self._pair(hb, hub, i, i + k)
-            left = self._pair(hb, hub, i - k, i)
+            right = self._pair(hb, hub, i, i + k, k)
+            left = self._pair(hb, hub, i - k, i, k)
             acc += self.real(self.coeffs[k - 1]) * (right - left)
             if ti.static(not self.flat):
                 x_lo = ti.min(x_lo, right[5], left[5])
@@ -186,7 +250,7 @@ class HybridSolver:
         remaining = t_end - self.t[None]
         dt = self.fixed_dt[None]
         if dt <= 0.0:
-            lam = ti.cast(self.lam[None], ti.f64)
+            lam = ti.max(ti.cast(self.lam[None], ti.f64), self.lam_floor)
             dt = remaining
             if lam > 0.0:
                 dt = self.cfl[None] / (lam * self.abs_sum)
@@ -203,6 +267,8 @@ class HybridSolver:
             dst = ti.static((self.h, self.hu) if (s == stages - 1 and stages > 1)
                             else bufs[s % len(bufs)])
             self._fill_ghosts(src[0], src[1])
+            if ti.static(self.order == 2):
+                self._compute_slopes(src[0], src[1])
             self._stage(src[0], src[1], dst[0], dst[1], weights[s], stages > 1 and s == stages - 1)
         if ti.static(stages == 1):
             self._copy_back(bufs[0][0], bufs[0][1])

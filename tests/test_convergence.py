@@ -1,16 +1,25 @@
-"""Convergence of the poster's first-order scheme (forward Euler) to the exact solutions."""
+"""Convergence to the exact solutions: the poster's first-order scheme (bell, kappa = 3,
+forward Euler) and the second-order option (MUSCL along pairs, MC limiter, kappa = 2, SSP-RK2)."""
 import numpy as np
 import pytest
 
 from sphsw_ti import cases, runner
 
-# case, lowest observed order allowed, L1(h) floor at n = 400 (scheme.md §5 where it has one)
+FIRST_ORDER = dict(order=1, kappa=3.0, integrator="euler")       # the poster's scheme
+SECOND_ORDER = dict(order=2, kappa=2.0, limiter="mc", integrator="ssprk2")
+
+# scheme, case, lowest observed order, L1(h) bound at n = 400: scheme.md §5's prototype floors
+# at first order, issue 4's targets at second order
 CONVERGENCE = [
-    ("stoker", 0.7, 7.9e-3),
-    ("ritter", 0.65, 5.2e-3),
-    ("bump_subcritical", 0.95, 1.9e-3),
-    ("bump_transcritical", 0.95, 4.2e-3),
-    ("thacker", 0.85, 6.0e-3),
+    (FIRST_ORDER, "stoker", 0.7, 7.9e-3),
+    (FIRST_ORDER, "ritter", 0.65, 5.2e-3),
+    (FIRST_ORDER, "bump_subcritical", 0.95, 1.9e-3),
+    (FIRST_ORDER, "bump_transcritical", 0.95, 4.2e-3),
+    (FIRST_ORDER, "thacker", 0.85, 6.0e-3),
+    (SECOND_ORDER, "bump_subcritical", 1.0, 1e-3),
+    (SECOND_ORDER, "bump_transcritical", 1.8, 2e-3),
+    (SECOND_ORDER, "thacker", 0.95, 3e-3),
+    (SECOND_ORDER, "stoker", 0.85, 2.4e-3),
 ]
 
 
@@ -20,18 +29,24 @@ def l1_errors(name, ns, **solver):
     return np.array([runner.run_case(case, n=n)["errors"][-1]["L1"] for n in ns])
 
 
-@pytest.mark.parametrize("name, min_order, floor", CONVERGENCE)
-def test_first_order_convergence(name, min_order, floor):
-    ns = (200, 400, 800)
-    errors = l1_errors(name, ns, integrator="euler")
+@pytest.mark.parametrize("scheme, name, min_order, bound", CONVERGENCE)
+def test_convergence(scheme, name, min_order, bound):
+    errors = l1_errors(name, (200, 400, 800), **scheme)
     orders = np.log2(errors[:-1] / errors[1:])
     assert np.all(orders >= min_order), (errors, orders)
-    assert errors[1] <= floor, errors
+    assert errors[1] <= bound, errors
 
 
 def test_ritter_n800_beats_prototype_floor():
     case = cases.load(cases.find("ritter"))
-    case.solver["integrator"] = "euler"
+    case.solver.update(FIRST_ORDER)
     result = runner.run_case(case, n=800)
     assert result["errors"][-1]["L1"] <= 3.3e-3
     assert min(s["h"].min() for s in result["snapshots"]) >= 0.0
+
+
+def test_second_order_smooth_problem_order_at_least_1_8():
+    """Transcritical bump flow (smooth, steady): observed order >= 1.8 for both limiters."""
+    for limiter in ("mc", "minmod"):
+        errors = l1_errors("bump_transcritical", (200, 400, 800), **{**SECOND_ORDER, "limiter": limiter})
+        assert np.all(np.log2(errors[:-1] / errors[1:]) >= 1.8), (limiter, errors)

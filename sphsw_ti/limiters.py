@@ -1,0 +1,35 @@
+"""Slope limiters for the second-order (MUSCL) reconstruction along particle pairs.
+
+Each takes the forward and backward differences ``(a, b)`` of a particle and returns a slope
+per particle spacing; both are TVD (van Leer 1979; Sweby 1984).
+"""
+import taichi as ti
+
+
+@ti.func
+def minmod(a, b):
+    """``0`` if ``a b <= 0``, else the one of smaller magnitude."""
+    out = a * 0.0
+    if a * b > 0.0:
+        out = a if ti.abs(a) < ti.abs(b) else b
+    return out
+
+
+@ti.func
+def mc(a, b):
+    """Monotonized central: ``minmod(2a, 2b, (a + b)/2)``."""
+    out = a * 0.0
+    if a * b > 0.0:
+        out = ti.min(2.0 * ti.abs(a), 2.0 * ti.abs(b), 0.5 * ti.abs(a + b))
+        if a < 0.0:
+            out = -out
+    return out
+
+
+@ti.func
+def between(value, p, q):
+    """``value`` clipped to the interval spanned by ``p`` and ``q``."""
+    return ti.min(ti.max(value, ti.min(p, q)), ti.max(p, q))
+
+
+LIMITERS = {"minmod": minmod, "mc": mc}
