@@ -1,4 +1,5 @@
-"""The ``sphsw`` command: ``run`` a case, ``view`` it live, ``plot`` results, ``list`` the cases."""
+"""The ``sphsw`` command: ``run`` a case, ``view`` it live, ``plot`` results, ``list`` the cases,
+``bench`` the scheme and ``stress`` it."""
 from __future__ import annotations
 
 import argparse
@@ -73,6 +74,25 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", help="output PNG (default: the .npz path with .png)")
     plot.set_defaults(func=cmd_plot)
     sub.add_parser("list", help="list the bundled cases").set_defaults(func=cmd_list)
+
+    bench = sub.add_parser("bench", help="work-precision, peer comparison, throughput, memory")
+    bench.add_argument("--out", default="bench_out", help="output folder (default: bench_out)")
+    bench.add_argument("--quick", action="store_true",
+                       help="fewer sizes and variants, throughput up to n = 1e6")
+    bench.add_argument("--problems", nargs="+", metavar="P", help="stoker, bump, thacker")
+    bench.add_argument("--sizes", type=_positive_int, nargs="+", metavar="N",
+                       help="work-precision sizes (default 100 .. 6400)")
+    bench.add_argument("--variants", nargs="+", metavar="V",
+                       help="scheme variants by name, e.g. base integrator=euler dtype=f32")
+    bench.add_argument("--no-peer", action="store_true", help="skip pyclaw even if installed")
+    bench.add_argument("--no-throughput", action="store_true", help="skip throughput and memory")
+    bench.add_argument("--arch", default="cpu", help="Taichi backend: cpu (default), cuda, ...")
+    bench.set_defaults(func=cmd_bench)
+
+    stress = sub.add_parser("stress", help="CFL sweeps, random scenes, long lake at rest, edge cases")
+    stress.add_argument("--quick", action="store_true",
+                        help="60 random seeds, 2e4-step lake at rest (default: 240 seeds, 1e6 steps)")
+    stress.set_defaults(func=cmd_stress)
     return parser
 
 
@@ -168,10 +188,33 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from . import bench
+    try:
+        bench.run_bench(args.out, quick=args.quick, problems=args.problems, sizes=args.sizes,
+                        variant_names=args.variants, peer=not args.no_peer,
+                        throughput=not args.no_throughput, arch=args.arch)
+    except ERRORS as exc:
+        return _fail(_first_line(exc))
+    return 0
+
+
+def cmd_stress(args) -> int:
+    from . import runtime, stress
+    try:
+        runtime.init("cpu")
+        report = stress.run_all(quick=args.quick)
+    except ERRORS as exc:
+        return _fail(_first_line(exc))
+    failed = [k for k, v in report.items() if isinstance(v, list) and any(
+        not r.get("ok", True) for r in v if isinstance(r, dict) and "ok" in r)]
+    return 1 if failed else 0
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if args.command is None:
-        return _fail("a command is required: run, view, plot, list (see sphsw --help)")
+        return _fail("a command is required: run, view, plot, list, bench, stress (see sphsw --help)")
     return args.func(args)
 
 

@@ -1,0 +1,77 @@
+"""Stress runs (sphsw_ti.stress): a fast subset here, the full sweeps behind -m slow."""
+import pytest
+
+from sphsw_ti import stress
+
+ORDERS = stress.orders()
+
+
+def _explain(results):
+    return [(r.get("seed", r.get("scene")), stress._why(r)) for r in results if not r["ok"]]
+
+
+def test_random_scenes_fast():
+    results = stress.random_scenes(range(1, 31), configs=stress.RANDOM_CONFIGS[2:3])
+    assert len(results) == 30
+    assert not _explain(results)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("order", ORDERS)
+def test_random_scenes_240_seeds(order):
+    results = stress.random_scenes(range(1, 241), order=order)
+    assert not _explain(results)
+
+
+def test_cfl_sweep_fast():
+    scenes = {k: v for k, v in stress.cfl_scenes().items() if k == "dry_bed_topography"}
+    sweep = stress.cfl_sweep("ssprk2", scenes=scenes, cfls=(0.5, 0.9))
+    assert sweep["largest_stable_cfl"] == 0.9, sweep["first_failure"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("order", ORDERS)
+@pytest.mark.parametrize("integrator", stress.INTEGRATORS)
+def test_cfl_sweep(integrator, order):
+    sweep = stress.cfl_sweep(integrator, order)
+    # every integrator is SSP with coefficient >= 1 on the Euler step: cfl 0.9 must hold
+    assert sweep["largest_stable_cfl"] >= 0.9, sweep["first_failure"]
+
+
+def test_lake_at_rest_wet_fast():
+    r = stress.lake_at_rest(20_000)
+    assert r["surface_dev"] <= 1e-10 and r["hu_max"] <= 1e-10 and r["mass_drift"] <= 1e-10
+
+
+@pytest.mark.xfail(strict=True, reason="lake at rest with emerged (dry) islands is not kept: "
+                   "measured |H - H0| 4.8e-3, |hu| 3.6e-3 after 2e4 steps (ssprk2, bell, n=100)")
+def test_lake_at_rest_emerged_fast():
+    r = stress.lake_at_rest(20_000, emerged=True)
+    assert r["dry_particles"] > 0
+    assert r["surface_dev"] <= 1e-10 and r["hu_max"] <= 1e-10 and r["mass_drift"] <= 1e-10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("order", ORDERS)
+def test_lake_at_rest_1e6_steps(order):
+    r = stress.lake_at_rest(1_000_000, order=order)
+    assert r["steps"] == 1_000_000
+    assert r["surface_dev"] <= 1e-10 and r["hu_max"] <= 1e-10 and r["mass_drift"] <= 1e-10
+
+
+def test_thin_film_f64():
+    assert not _explain(stress.thin_film(dtype="f64"))
+
+
+@pytest.mark.slow
+def test_thin_film_f32():
+    assert not _explain(stress.thin_film(dtype="f32"))
+
+
+def test_high_froude():
+    assert not _explain(stress.high_froude())
+
+
+def test_inflow_into_dry_channel():
+    r = stress.dry_channel_inflow()
+    assert r["ok"], r
