@@ -71,8 +71,8 @@ class Simulation:
     time loop: ``"serial"`` (many steps per kernel launch), ``"parallel"`` (a launch a step,
     parallel loops) or ``"auto"``; both give the same numbers. ``order=1`` (default) is the
     poster's scheme; ``order=2`` adds a MUSCL reconstruction of ``(H, u, X)`` along each pair
-    with ``limiter`` ``"mc"`` or ``"minmod"`` (best measured with ``kappa=2``; it clips
-    ``h < 0`` at dry fronts above ``cfl`` ~0.5, so it is not yet the default).
+    with ``limiter`` ``"mc"`` or ``"minmod"`` (best measured with ``kappa=2``). ``cfl`` is the
+    fraction of each order's positivity bound: MUSCL's is half the first-order step.
     ``shore_walls=True`` makes a pair whose dry member stands above the wet member's free
     surface a wall for both: the lake at rest with emerged topography is then exact (tested at
     ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default). ``specialize=False`` keeps the
@@ -205,6 +205,26 @@ class Simulation:
         if self.options["loop"] != "auto":
             return self.options["loop"]
         return "serial" if self.n < SERIAL_BELOW else "parallel"
+
+    def run_to_steady(self, *, tol: float = 1e-8, t_max: float = 1e3, interval: float = 1.0):
+        """Run until the state stops changing: ``max_i |h_i(t + tau) - h_i(t)| / tau`` and the
+        same for ``hu`` are both below ``tol`` (checked every ``interval``), or until ``t_max``.
+        Returns the last residual (a time-derivative estimate, units of h or hu per second)."""
+        tol = _finite_number("tol", tol, low=0.0)
+        interval = _finite_number("interval", interval, low=0.0)
+        t_max = _finite_number("t_max", t_max, low=self.t)
+        residual = math.inf
+        previous = self.state()
+        while self.t < t_max and residual >= tol:
+            t0 = self.t
+            self.run(min(t0 + interval, t_max))
+            current = self.state()
+            tau = self.t - t0
+            residual = max(np.max(np.abs(current["h"] - previous["h"])),
+                           np.max(np.abs(current["hu"] - previous["hu"]))) / tau
+            previous = current
+        self.steady_residual = float(residual)
+        return self.steady_residual
 
     def run(self, t_end: float, *, max_steps: int | None = None) -> "Simulation":
         """Advance to exactly ``t_end`` (or until ``max_steps`` more steps); may be called again."""

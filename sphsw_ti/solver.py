@@ -41,10 +41,13 @@ class HybridSolver:
         self.stage_weights = STAGE_WEIGHTS[integrator]
         self.left, self.right = bc
         self.coeffs = gradient.coefficients
-        self.abs_sum = gradient.abs_sum
+        # dt = cfl / (lambda * abs_sum): cfl = 1 is the positivity bound of the first-order
+        # scheme; MUSCL's bound is half of it (reconstructed midpoint values of a particle
+        # may hold twice its content), so order 2 doubles the sum and cfl keeps its meaning.
+        self.abs_sum = gradient.abs_sum * (2.0 if int(order) == 2 else 1.0)
         self.g_value = float(g)
         eps = float(np.finfo(np.float64 if dtype == "f64" else np.float32).eps)
-        self.xbar_tol = 64.0 * eps * self.abs_sum
+        self.xbar_tol = 64.0 * eps * gradient.abs_sum
         self.dry_eps2 = (1e-10 * h_scale) ** 2 if dtype == "f64" else (1e-5 * h_scale) ** 2
         self.flat = bool(specialize and np.all(Z_internal == 0.0))   # no source, X == 1
         self.shore_depth = 1e-6 * h_scale

@@ -13,15 +13,17 @@ def ritter_on_topography(x):
 
 # Rusanov with SSP-RK3 clips h < 0 at the wet/dry front over topography for cfl >= 0.7
 # (measured mass drift 6e-8 at 0.7, 9e-7 at 0.9): its positive range is cfl <= 0.5.
+@pytest.mark.parametrize("order", [1, 2])
 @pytest.mark.parametrize("integrator", sorted(STAGE_WEIGHTS))
 @pytest.mark.parametrize("flux, cfl", [("hll", 0.9), ("rusanov", 0.9)])
-def test_mass_conserved_dam_break_onto_dry_bed(flux, cfl, integrator):
-    if flux == "rusanov" and integrator == "ssprk3" and cfl > 0.5:
+def test_mass_conserved_dam_break_onto_dry_bed(flux, cfl, integrator, order):
+    if flux == "rusanov" and integrator == "ssprk3" and order == 1:
         cfl = 0.5
     for topography in (0.0, ritter_on_topography):
         sim = sphsw_ti.Simulation((0.0, 50.0), 400, topography=topography,
                                   h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall",
-                                  flux=flux, integrator=integrator, cfl=cfl)
+                                  flux=flux, integrator=integrator, cfl=cfl, order=order,
+                                  kappa=3.0 if order == 1 else 2.0)
         m0 = sim.mass()
         for t in (2.0, 6.0, 15.0):        # the front reaches the far wall and reflects
             sim.run(t)
@@ -48,6 +50,16 @@ def clipping_explains_drift(sim, m0):
     """Mass changes only by what the h >= 0 clip added (to round-off)."""
     added = sim.solver.clipped_mass[None] * sim.dx
     return abs(sim.mass() - m0 - added) <= 1e-13 * m0
+
+
+def test_thacker_second_order_conserves_mass_exactly():
+    case = sphsw_ti.cases.load(sphsw_ti.cases.find("thacker"))
+    case.solver.update(order=2, kappa=2.0, limiter="mc")
+    sim = case.simulation(200)
+    m0 = sim.mass()
+    sim.run(case.t_end)
+    assert sim.state()["h"].min() >= 0.0
+    assert abs(sim.mass() - m0) <= 1e-13 * m0
 
 
 def test_thacker_bowl_positive_finite_conservative():
