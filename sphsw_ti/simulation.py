@@ -77,13 +77,14 @@ class Simulation:
     surface a wall for both: the lake at rest with emerged topography is then exact (tested at
     ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default). ``specialize=False`` keeps the
     general code path where a scene would let it be compiled away (flat topography), for
-    checking that both give the same numbers.
+    checking that both give the same numbers; ``pairs_once=False`` evaluates every pair from both
+    of its particles instead of once (same numbers, twice the flux work).
     """
 
     def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
                  bc="wall", flux="hll", kernel="bell", kappa=3.0, cfl=0.9,
                  integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto",
-                 specialize=True, order=1, limiter="mc", shore_walls=False):
+                 specialize=True, order=1, limiter="mc", shore_walls=False, pairs_once=True):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         try:
             a, b = domain
@@ -139,7 +140,7 @@ class Simulation:
                                    flux=flux, integrator=integrator, bc=(left, right), g=g,
                                    dtype=dtype, h_scale=float(h.max()) if h.max() > 0 else 1.0,
                                    specialize=bool(specialize), order=order, limiter=limiter,
-                                   shore_walls=bool(shore_walls))
+                                   shore_walls=bool(shore_walls), pairs_once=bool(pairs_once))
         self._np_real = np.float64 if dtype == "f64" else np.float32
         self.solver.cfl[None] = cfl
         self.solver.fixed_dt[None] = 0.0 if dt is None else dt

@@ -29,11 +29,15 @@ class HybridSolver:
     """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
 
     def __init__(self, *, n, dx, x0, Z_internal, gradient, flux, integrator, bc, g, dtype,
-                 h_scale, specialize=True, order=1, limiter="minmod", shore_walls=False):
+                 h_scale, specialize=True, order=1, limiter="minmod", shore_walls=False,
+                 pairs_once=True):
         self.n = int(n)
         self.K = gradient.reach
         self.order = int(order)
         self.shore_walls = bool(shore_walls)
+        self.pairs_once = bool(pairs_once)
+        self.chunk = 8192                                  # particles a parallel task sweeps
+        self.n_chunks = (self.n + self.chunk - 1) // self.chunk
         self.limiter = limiter
         self.G = self.K + (1 if self.order == 2 else 0)   # slopes of the outermost pair members
         self.real = {"f64": ti.f64, "f32": ti.f32}[dtype]
@@ -138,15 +142,26 @@ class HybridSolver:
         free surface is a wall for both (the dry state is replaced by the mirror image of the wet one), so the
         pair moves no mass and the lake at rest holds at a shoreline.
         """
+        return self._pair_of(L, R, k, self._state(hb, hub, L), self._state(hb, hub, R))
+
+    @ti.func
+    def _state(self, hb: ti.template(), hub: ti.template(), m):
+        """``(h, H, u, X)`` at particle ``m`` as a vector."""
+        H, u, X = self._primitives(hb, hub, m)
+        return ti.Vector([hb[m], H, u, X], dt=self.real)
+
+    @ti.func
+    def _pair_of(self, L, R, k: ti.template(), state_L, state_R):
+        """``_pair`` from the particles' ``(h, H, u, X)`` vectors."""
         g = self.real(self.g_value)
-        H_L, u_L, X_L = self._primitives(hb, hub, L)
-        H_R, u_R, X_R = self._primitives(hb, hub, R)
+        h_L, H_L, u_L, X_L = state_L[0], state_L[1], state_L[2], state_L[3]
+        h_R, H_R, u_R, X_R = state_R[0], state_R[1], state_R[2], state_R[3]
         wall = 0
         if ti.static(self.shore_walls and not self.flat):
-            if hb[R] <= 0.0 and hb[L] > 0.0 and self.Z[R] >= H_L:
+            if h_R <= 0.0 and h_L > 0.0 and self.Z[R] >= H_L:
                 H_R, u_R, X_R = H_L, -u_L, X_L
                 wall = 1
-            elif hb[L] <= 0.0 and hb[R] > 0.0 and self.Z[L] >= H_R:
+            elif h_L <= 0.0 and h_R > 0.0 and self.Z[L] >= H_R:
                 H_L, u_L, X_L = H_R, -u_R, X_R
                 wall = 1
         if ti.static(self.order == 2):
@@ -189,20 +204,24 @@ class HybridSolver:
             right = self._pair(hb, hub, i, i + k, k)
             left = self._pair(hb, hub, i - k, i, k)
             acc += self.real(self.coeffs[k - 1]) * (right - left)
-            if ti.static(not self.flat):
-                x_lo = ti.min(x_lo, right[5], left[5])
-                x_hi = ti.max(x_hi, right[5], left[5])
+            x_lo = ti.min(x_lo, right[5], left[5])
+            x_hi = ti.max(x_hi, right[5], left[5])
+        return self._finish(hb, i, acc, x_lo, x_hi)
+
+    @ti.func
+    def _finish(self, hb: ti.template(), i, acc, x_lo, x_hi):
+        """Rates at ``i`` from the pair sums ``acc`` and the range of ``X_ij - 1`` (see _rates)."""
         rate_h = -acc[0]
         rate_hu = -acc[1]
         if ti.static(not self.flat):
             g = self.real(self.g_value)
             H_i = hb[i] + self.Z[i]
             X_i = hb[i] / H_i if H_i > 0.0 else ti.cast(1.0, self.real)
-            x_lo = ti.min(x_lo + 1.0, X_i)
-            x_hi = ti.max(x_hi + 1.0, X_i)
+            lo = ti.min(x_lo + 1.0, X_i)
+            hi = ti.max(x_hi + 1.0, X_i)
             x_bar = X_i
             if ti.abs(acc[5]) > self.real(self.xbar_tol):
-                x_bar = ti.min(ti.max(0.5 * acc[4] / acc[5], x_lo), x_hi)
+                x_bar = ti.min(ti.max(0.5 * acc[4] / acc[5], lo), hi)
             rate_hu = (-acc[1] + 0.5 * g * (acc[2] + H_i * H_i * acc[4])
                        - g * x_bar * H_i * (acc[3] + H_i * acc[5]))
         return rate_h, rate_hu
@@ -219,26 +238,95 @@ class HybridSolver:
     @ti.func
     def _stage(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
                dst_hu: ti.template(), a: ti.template(), track_speed: ti.template()):
-        """``dst = u0 + (1 - a)(src + dt L(src) - u0)`` with ``u0 = (h, hu)``, the Shu–Osher
-        stage in increment form (no systematic mass drift from ``a + (1 - a) != 1`` in floating
-        point). ``clipped_mass`` sums what clipping ``h < 0`` to zero added (diagnostic)."""
-        for i in range(self.n):
-            dt = ti.cast(self.dt[None], self.real)
-            rate_h, rate_hu = self._rates(src_h, src_hu, i)
-            h_new = src_h[i] + dt * rate_h
-            hu_new = src_hu[i] + dt * rate_hu
-            if ti.static(a != 0.0):
-                h_new = self.h[i] + self.real(1.0 - a) * (h_new - self.h[i])
-                hu_new = self.hu[i] + self.real(1.0 - a) * (hu_new - self.hu[i])
-            if h_new <= 0.0:  # below zero only by round-off under the CFL bound
-                if h_new < 0.0:
-                    ti.atomic_add(self.clipped_mass[None], -h_new)
-                h_new = 0.0
-                hu_new = 0.0
-            dst_h[i] = h_new
-            dst_hu[i] = hu_new
-            if ti.static(track_speed):
-                ti.atomic_max(self.lam[None], self._wave_speed(h_new, hu_new, self.Z[i]))
+        """``dst = u0 + (1 - a)(src + dt L(src) - u0)`` with ``u0 = (h, hu)``.
+
+        With ``pairs_once`` each pair is evaluated once: particles are swept in chunks (the
+        parallel loop), and inside a chunk the pair ``(m - k, m)`` a particle needs on its left
+        is the right pair ``(m', m' + k)`` computed ``k`` particles earlier, kept in a sliding
+        window of registers. Sums are formed in the same order as evaluating every pair from
+        both sides, so both give the same bits.
+        """
+        if ti.static(self.pairs_once):
+            K = ti.static(self.K)
+            depth = ti.static([k * (k - 1) // 2 for k in range(1, K + 2)])  # window row offsets
+            # Taichi's CPU backend runs a range-for of only a few hundred iterations on one
+            # thread, so the loop runs over particles and the first of each chunk sweeps it.
+            for first in range(self.n):
+                if first % self.chunk != 0:
+                    continue
+                start = first
+                end = ti.min(start + self.chunk, self.n)
+                window = ti.Matrix.zero(self.real, depth[K], 6)    # window[depth[k-1] + j]: R_k(m-1-j)
+                chunk_speed = ti.cast(0.0, self.real)
+                states = ti.Matrix.zero(self.real, K + 1, 4)      # (h, H, u, X) at m .. m + K
+                for j in ti.static(range(K + 1)):
+                    st = self._state(src_h, src_hu, start - K + j)
+                    for c in ti.static(range(4)):
+                        states[j, c] = st[c]
+                for m in range(start - K, end):
+                    rights = [self._pair_of(m, m + k, k,
+                                            ti.Vector([states[0, c] for c in ti.static(range(4))]),
+                                            ti.Vector([states[k, c] for c in ti.static(range(4))]))
+                              for k in ti.static(range(1, K + 1))]
+                    if m >= start:
+                        acc = ti.Vector.zero(self.real, 6)
+                        x_lo = ti.cast(0.0, self.real)
+                        x_hi = ti.cast(-1.0, self.real)
+                        for k in ti.static(range(1, K + 1)):
+                            row = ti.static(depth[k - 1] + k - 1)
+                            left = ti.Vector([window[row, c] for c in ti.static(range(6))])
+                            acc += self.real(self.coeffs[k - 1]) * (rights[k - 1] - left)
+                            x_lo = ti.min(x_lo, rights[k - 1][5], left[5])
+                            x_hi = ti.max(x_hi, rights[k - 1][5], left[5])
+                        rate_h, rate_hu = self._finish(src_h, m, acc, x_lo, x_hi)
+                        chunk_speed = ti.max(chunk_speed, self._update(
+                            src_h, src_hu, dst_h, dst_hu, a, track_speed, m, rate_h, rate_hu))
+                    for k in ti.static(range(1, K + 1)):
+                        for j in ti.static(range(k - 1, 0, -1)):
+                            for c in ti.static(range(6)):
+                                window[depth[k - 1] + j, c] = window[depth[k - 1] + j - 1, c]
+                        for c in ti.static(range(6)):
+                            window[depth[k - 1], c] = rights[k - 1][c]
+                    for j in ti.static(range(K)):
+                        for c in ti.static(range(4)):
+                            states[j, c] = states[j + 1, c]
+                    if m + K + 1 < self.n + self.G:
+                        nxt = self._state(src_h, src_hu, m + K + 1)
+                        for c in ti.static(range(4)):
+                            states[K, c] = nxt[c]
+                if ti.static(track_speed):
+                    ti.atomic_max(self.lam[None], chunk_speed)     # one atomic per chunk
+        else:
+            for i in range(self.n):
+                rate_h, rate_hu = self._rates(src_h, src_hu, i)
+                speed = self._update(src_h, src_hu, dst_h, dst_hu, a, track_speed, i, rate_h, rate_hu)
+                if ti.static(track_speed):
+                    ti.atomic_max(self.lam[None], speed)
+
+    @ti.func
+    def _update(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
+                dst_hu: ti.template(), a: ti.template(), track_speed: ti.template(), i,
+                rate_h, rate_hu):
+        """The stage at one particle, in increment form (no systematic mass drift from
+        ``a + (1 - a) != 1`` in floating point); ``clipped_mass`` sums what clipping ``h < 0``
+        to zero added (a diagnostic). Returns the new wave speed (0 unless ``track_speed``)."""
+        dt = ti.cast(self.dt[None], self.real)
+        h_new = src_h[i] + dt * rate_h
+        hu_new = src_hu[i] + dt * rate_hu
+        if ti.static(a != 0.0):
+            h_new = self.h[i] + self.real(1.0 - a) * (h_new - self.h[i])
+            hu_new = self.hu[i] + self.real(1.0 - a) * (hu_new - self.hu[i])
+        if h_new <= 0.0:  # below zero only by round-off under the CFL bound
+            if h_new < 0.0:
+                ti.atomic_add(self.clipped_mass[None], -h_new)
+            h_new = 0.0
+            hu_new = 0.0
+        dst_h[i] = h_new
+        dst_hu[i] = hu_new
+        speed = ti.cast(0.0, self.real)
+        if ti.static(track_speed):
+            speed = self._wave_speed(h_new, hu_new, self.Z[i])
+        return speed
 
     @ti.func
     def _copy_back(self, src_h: ti.template(), src_hu: ti.template()):

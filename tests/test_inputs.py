@@ -87,3 +87,16 @@ def test_serial_and_parallel_loops_agree_to_the_bit():
         runs.append(sim.state())
     assert runs[0]["steps"] == runs[1]["steps"]
     assert np.array_equal(runs[0]["h"], runs[1]["h"]) and np.array_equal(runs[0]["hu"], runs[1]["hu"])
+
+
+@pytest.mark.parametrize("options", [dict(kappa=3.0), dict(kappa=2.0, order=2),
+                                     dict(kappa=6.0, kernel="wendland_c2")])
+def test_pairs_once_gives_the_same_bits_as_every_pair_twice(options):
+    runs = []
+    for pairs_once in (True, False):
+        sim = sphsw_ti.Simulation((0.0, 10.0), 300, topography=lambda x: 0.3 * np.cos(x) + 0.2 * (x > 6),
+                                  h0=lambda x: np.where(x < 4.0, 1.5, 0.0), bc=("wall", "transmissive"),
+                                  pairs_once=pairs_once, **options)
+        sim.run(0.5)
+        runs.append(sim.state())
+    assert np.array_equal(runs[0]["h"], runs[1]["h"]) and np.array_equal(runs[0]["hu"], runs[1]["hu"])
