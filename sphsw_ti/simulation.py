@@ -69,10 +69,11 @@ class Simulation:
     boundary spec or ``(left, right)`` (see ``sphsw_ti.boundary``). ``dt=None`` adapts the step
     to ``cfl`` (``dt * lambda_max * sum_k c_k = cfl``); a number fixes it. ``loop`` picks the
     time loop: ``"serial"`` (many steps per kernel launch), ``"parallel"`` (a launch a step,
-    parallel loops) or ``"auto"``; both give the same numbers. ``order=1`` (default) is the
-    poster's scheme; ``order=2`` adds a MUSCL reconstruction of ``(H, u, X)`` along each pair
-    with ``limiter`` ``"mc"`` or ``"minmod"`` (best measured with ``kappa=2``). ``cfl`` is the
-    fraction of each order's positivity bound: MUSCL's is half the first-order step.
+    parallel loops) or ``"auto"``; both give the same numbers. ``order=1`` is the poster's
+    scheme (with ``kappa=3``, ``integrator="euler"`` its prototype); ``order=2`` (default) adds
+    a MUSCL reconstruction of ``(H, u, X)`` along each pair with ``limiter`` ``"mc"`` or
+    ``"minmod"``; with ``kappa=2`` (default) it measured the lowest error for the cost. ``cfl``
+    is the fraction of each order's positivity bound: MUSCL's is half the first-order step.
     ``shore_walls=True`` makes a pair whose dry member stands above the wet member's free
     surface a wall for both: the lake at rest with emerged topography is then exact (tested at
     ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default). ``specialize=False`` keeps the
@@ -82,9 +83,9 @@ class Simulation:
     """
 
     def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
-                 bc="wall", flux="hll", kernel="bell", kappa=3.0, cfl=0.9,
+                 bc="wall", flux="hll", kernel="bell", kappa=2.0, cfl=0.9,
                  integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto",
-                 specialize=True, order=1, limiter="mc", shore_walls=False, pairs_once=True):
+                 specialize=True, order=2, limiter="mc", shore_walls=False, pairs_once=True):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         try:
             a, b = domain

@@ -38,7 +38,7 @@ def test_clipped_mass_diagnostic_accounts_for_the_drift():
     clipped-mass counter explains the whole mass drift."""
     sim = sphsw_ti.Simulation((0.0, 50.0), 400, topography=ritter_on_topography,
                               h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall",
-                              flux="rusanov", integrator="ssprk3", cfl=0.9)
+                              flux="rusanov", integrator="ssprk3", cfl=0.9, order=1, kappa=3.0)
     m0 = sim.mass()
     sim.run(15.0)
     added = sim.solver.clipped_mass[None] * sim.dx
@@ -114,7 +114,7 @@ def test_flat_bottom_matches_an_independent_numpy_sph_fv_scheme():
     n, g, dt = 120, 9.81, 2e-3
     sim = sphsw_ti.Simulation((0.0, 6.0), n, h0=lambda x: 1.0 + 0.3 * np.sin(x), hu0=0.2,
                               bc="periodic", integrator="euler", dt=dt, kernel="wendland_c2",
-                              kappa=4.0)
+                              kappa=4.0, order=1)
     c = np.array(sim.gradient.coefficients)
     st = sim.state()
     h, hu = st["h"], st["hu"]
