@@ -130,3 +130,16 @@ def test_flat_bottom_matches_an_independent_numpy_sph_fv_scheme():
     st = sim.state()
     assert st["steps"] == 20
     assert np.max(np.abs(st["h"] - h)) < 1e-13 and np.max(np.abs(st["hu"] - hu)) < 1e-13
+
+
+@pytest.mark.parametrize("integrator", sorted(STAGE_WEIGHTS))
+@pytest.mark.parametrize("flux", sorted(FLUXES))
+def test_shore_walls_conserve_mass_at_the_default_order(flux, integrator):
+    """The pair-wise dry-bank walls move no mass: dam break onto a dry slope with a bump."""
+    sim = sphsw_ti.Simulation((0.0, 50.0), 400, topography=ritter_on_topography,
+                              h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall", flux=flux,
+                              integrator=integrator, shore_walls=True)
+    m0 = sim.mass()
+    sim.run(15.0)
+    assert sim.state()["h"].min() >= 0.0
+    assert abs(sim.mass() - m0) <= 1e-13 * m0
