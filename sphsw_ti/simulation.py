@@ -137,7 +137,7 @@ class Simulation:
         self._initial = (h.copy(), hu.copy())
         self.backend = runtime.init(arch)
         from .solver import HybridSolver
-        self.solver = HybridSolver(n=n, dx=dx, x0=a, Z_internal=Z - self.z_datum, gradient=gradient,
+        self.solver = HybridSolver(n=n, Z_internal=Z - self.z_datum, gradient=gradient,
                                    flux=flux, integrator=integrator, bc=(left, right), g=g,
                                    dtype=dtype, h_scale=float(h.max()) if h.max() > 0 else 1.0,
                                    specialize=bool(specialize), order=order, limiter=limiter,

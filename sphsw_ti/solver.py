@@ -28,7 +28,7 @@ from .integrators import STAGE_WEIGHTS
 class HybridSolver:
     """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
 
-    def __init__(self, *, n, dx, x0, Z_internal, gradient, flux, integrator, bc, g, dtype,
+    def __init__(self, *, n, Z_internal, gradient, flux, integrator, bc, g, dtype,
                  h_scale, specialize=True, order=1, limiter="minmod", shore_walls=False,
                  pairs_once=True):
         self.n = int(n)
