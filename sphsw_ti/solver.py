@@ -106,13 +106,18 @@ class HybridSolver:
         return ti.abs(self._velocity(h, hu)) + ti.sqrt(self.real(self.g_value) * (h + Z))
 
     @ti.func
+    def _fraction(self, h, H):
+        """Water fraction ``X = h / H``; 1 where ``H = 0`` (dry at the lowest point, so ``Z = 0``)."""
+        return h / H if H > 0.0 else ti.cast(1.0, self.real)
+
+    @ti.func
     def _primitives(self, hb: ti.template(), hub: ti.template(), m):
         """``(H, u, X)`` at particle ``m``; ``X = 1`` where ``H = 0`` (dry at the lowest point)."""
         h = hb[m]
         H = h + self.Z[m]
         X = ti.cast(1.0, self.real)
         if ti.static(not self.flat):
-            X = h / H if H > 0.0 else ti.cast(1.0, self.real)
+            X = self._fraction(h, H)
         return H, self._velocity(h, hub[m]), X
 
     @ti.func
@@ -216,7 +221,7 @@ class HybridSolver:
         if ti.static(not self.flat):
             g = self.real(self.g_value)
             H_i = hb[i] + self.Z[i]
-            X_i = hb[i] / H_i if H_i > 0.0 else ti.cast(1.0, self.real)
+            X_i = self._fraction(hb[i], H_i)
             lo = ti.min(x_lo + 1.0, X_i)
             hi = ti.max(x_hi + 1.0, X_i)
             x_bar = X_i
