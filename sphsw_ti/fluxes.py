@@ -2,7 +2,9 @@
 
     d_t H + d_x (Hu) = 0,    d_t (Hu) + d_x (Hu^2 + g H^2 / 2) = 0          (scheme.md §1)
 
-Each flux is a ``@ti.func (H_L, u_L, H_R, u_R, g) -> (F^H, F^Hu)`` and is consistent:
+Each flux is a ``@ti.func (H_L, u_L, c_L, H_R, u_R, c_R, g) -> (F^H, F^Hu)`` with the
+celerities ``c = sqrt(g H)`` passed in (the solver computes them once per particle, not once
+per pair), and is consistent:
 ``F(Psi, Psi) = f(Psi)``. Both are reflection symmetric, ``F^H(Psi_R*, Psi_L*) = -F^H(Psi_L, Psi_R)``
 with ``Psi* = (H, -Hu)``, to the last bit, which is what makes mirror walls conserve mass
 exactly. They are picked by name (``FLUXES``) and compiled in with ``ti.static``.
@@ -18,11 +20,9 @@ def _physical(H, u, g):
 
 
 @ti.func
-def hll(H_L, u_L, H_R, u_R, g):
+def hll(H_L, u_L, c_L, H_R, u_R, c_R, g):
     """HLL flux with Davis/Einfeldt speeds ``s_L = min(u_L - c_L, u_R - c_R)``,
     ``s_R = max(u_L + c_L, u_R + c_R)``, ``c = sqrt(g H)`` (Harten, Lax, van Leer 1983)."""
-    c_L = ti.sqrt(g * H_L)
-    c_R = ti.sqrt(g * H_R)
     s_L = ti.min(u_L - c_L, u_R - c_R)
     s_R = ti.max(u_L + c_L, u_R + c_R)
     fH_L, fq_L = _physical(H_L, u_L, g)
@@ -43,10 +43,10 @@ def hll(H_L, u_L, H_R, u_R, g):
 
 
 @ti.func
-def rusanov(H_L, u_L, H_R, u_R, g):
+def rusanov(H_L, u_L, c_L, H_R, u_R, c_R, g):
     """Rusanov (local Lax–Friedrichs) flux ``(f_L + f_R)/2 - a (U_R - U_L)/2``,
     ``a = max(|u_L| + c_L, |u_R| + c_R)`` (Rusanov 1961)."""
-    a = ti.max(ti.abs(u_L) + ti.sqrt(g * H_L), ti.abs(u_R) + ti.sqrt(g * H_R))
+    a = ti.max(ti.abs(u_L) + c_L, ti.abs(u_R) + c_R)
     fH_L, fq_L = _physical(H_L, u_L, g)
     fH_R, fq_R = _physical(H_R, u_R, g)
     F_H = 0.5 * (fH_L + fH_R) - 0.5 * a * (H_R - H_L)

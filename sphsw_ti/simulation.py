@@ -18,6 +18,12 @@ LOOPS = ("auto", "serial", "parallel")
 # Serial many-steps-per-launch beats per-step parallel launches below this size on the
 # 2-core machine this was measured on (``sphsw bench`` measures it again); see run().
 SERIAL_BELOW = 20_000
+# What a scene may have compiled away (``specialize``); each gives the same bits as the general path.
+SPECIALIZATIONS = ("flat", "wet", "fixed_dt")
+# A scene starts as "cannot dry" (no wet/dry branches) when its shallowest particle holds at least
+# this fraction of the deepest; should one still fall to the shore depth, ``run`` redoes the call
+# on the general path, so this threshold only decides how likely that costly switch is.
+WET_FRACTION = 1e-3
 
 
 def _choice(name, value, allowed):
@@ -35,6 +41,20 @@ def _finite_number(name, value, *, low=None, low_open=True, high=None):
     if high is not None and value > high:
         raise ValueError(f"{name} must be <= {high}, got {value!r}")
     return value
+
+
+def _specializations(specialize):
+    """``True`` (all), ``False`` (none) or a collection of names from ``SPECIALIZATIONS``."""
+    if specialize is True or specialize is False:
+        return set(SPECIALIZATIONS) if specialize else set()
+    if isinstance(specialize, str) or not hasattr(specialize, "__iter__"):
+        raise ValueError(f"specialize must be True, False or a collection of {list(SPECIALIZATIONS)}, "
+                         f"got {specialize!r}")
+    names = set(specialize)
+    unknown = names - set(SPECIALIZATIONS)
+    if unknown:
+        raise ValueError(f"specialize must name only {list(SPECIALIZATIONS)}, got {sorted(unknown)}")
+    return names
 
 
 def _profile(name, value, x, *, nonnegative=False):
@@ -76,10 +96,14 @@ class Simulation:
     is the fraction of each order's positivity bound: MUSCL's is half the first-order step.
     ``shore_walls=True`` makes a pair whose dry member stands above the wet member's free
     surface a wall for both: the lake at rest with emerged topography is then exact (tested at
-    ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default). ``specialize=False`` keeps the
-    general code path where a scene would let it be compiled away (flat topography), for
-    checking that both give the same numbers; ``pairs_once=False`` evaluates every pair from both
-    of its particles instead of once (same numbers, twice the flux work).
+    ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default).
+    ``specialize`` compiles away what the scene does not need, each giving the same numbers as
+    the general path: ``"flat"`` (constant topography: no source), ``"wet"`` (every particle
+    holds at least ``WET_FRACTION`` of the deepest: no wet/dry branches; if one still dries,
+    ``run`` redoes that call on the general path) and ``"fixed_dt"`` (``dt`` given: no
+    wave-speed reduction each step). ``True`` allows all, ``False`` none, or name a subset.
+    ``pairs_once=False`` evaluates every pair from both of its particles instead of once (same
+    numbers, twice the flux work).
     """
 
     def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
@@ -110,6 +134,7 @@ class Simulation:
             dt = _finite_number("dt", dt, low=0.0)
         if isinstance(kappa, bool) or not isinstance(kappa, numbers.Real):
             raise ValueError(f"kappa must be a number in (1, 16], got {kappa!r}")
+        allowed = _specializations(specialize)
         if isinstance(n, bool) or not isinstance(n, numbers.Integral):
             raise ValueError(f"n must be an integer, got {n!r}")
         n = int(n)
@@ -136,17 +161,45 @@ class Simulation:
         self._Z_user = Z
         self._initial = (h.copy(), hu.copy())
         self.backend = runtime.init(arch)
-        from .solver import HybridSolver
-        self.solver = HybridSolver(n=n, Z_internal=Z - self.z_datum, gradient=gradient,
-                                   flux=flux, integrator=integrator, bc=(left, right), g=g,
-                                   dtype=dtype, h_scale=float(h.max()) if h.max() > 0 else 1.0,
-                                   specialize=bool(specialize), order=order, limiter=limiter,
-                                   shore_walls=bool(shore_walls), pairs_once=bool(pairs_once))
+        h_scale = float(h.max()) if h.max() > 0 else 1.0
+        self._solver_args = dict(n=n, gradient=gradient, flux=flux, integrator=integrator,
+                                 bc=(left, right), g=g, dtype=dtype, h_scale=h_scale,
+                                 fixed_dt="fixed_dt" in allowed and dt is not None, order=order,
+                                 limiter=limiter, shore_walls=bool(shore_walls),
+                                 pairs_once=bool(pairs_once))
         self._np_real = np.float64 if dtype == "f64" else np.float32
+        self.solver = None
+        self._build_solver(flat="flat" in allowed and bool(np.all(Z == Z[0])),
+                           wet="wet" in allowed and float(h.min()) >= WET_FRACTION * h_scale)
         self.solver.cfl[None] = cfl
         self.solver.fixed_dt[None] = 0.0 if dt is None else dt
         self.wall_time = 0.0
         self.reset()
+
+    def _build_solver(self, *, flat, wet):
+        """(Re)build the solver; a rebuild keeps the state fields (a renderer may hold them)."""
+        from .solver import HybridSolver
+        old = self.solver
+        self.solver = HybridSolver(Z_internal=self._Z_user - self.z_datum, flat=flat, wet=wet,
+                                   fields=None if old is None else (old.h, old.hu, old.Z),
+                                   **self._solver_args)
+        if old is not None:
+            for name in ("t", "dt", "lam", "cfl", "fixed_dt", "steps", "clipped_mass"):
+                getattr(self.solver, name)[None] = getattr(old, name)[None]
+
+    @property
+    def specialized(self) -> list:
+        """The specializations the current solver has compiled in."""
+        sv = self.solver
+        return [name for name, on in (("flat", sv.flat), ("wet", sv.wet),
+                                      ("fixed_dt", sv.fixed_step)) if on]
+
+    def state_modified(self):
+        """Call after writing the solver's ``h``/``hu`` fields directly (as the viewer does):
+        refreshes the wave speed and leaves the wet-only path if a particle became (nearly) dry."""
+        if self.solver.wet and float(self._interior(self.solver.h).min()) <= self.solver.shore_depth:
+            self._build_solver(flat=self.solver.flat, wet=False)
+        self.solver.refresh_speed()
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -167,7 +220,7 @@ class Simulation:
         self.solver.h.from_numpy(pad.copy())
         pad[G:G + self.n] = np.where(h > 0.0, hu, 0.0)
         self.solver.hu.from_numpy(pad)
-        self.solver.refresh_speed()
+        self.state_modified()
 
     def _interior(self, field):
         G = self.solver.G
@@ -235,6 +288,9 @@ class Simulation:
             raise ValueError(f"t_end must be >= the current time {self.t}, got {t_end}")
         budget = math.inf if max_steps is None else int(max_steps)
         solver, start = self.solver, time.perf_counter()
+        if solver.wet:      # to redo this call on the general path if a particle dries
+            saved = (self.solver.h.to_numpy(), self.solver.hu.to_numpy(),
+                     {k: getattr(solver, k)[None] for k in ("t", "dt", "lam", "steps", "clipped_mass")})
         chunk = 64
         while self.t < t_end and budget > 0:
             before, steps_before = self.t, int(solver.steps[None])
@@ -250,8 +306,18 @@ class Simulation:
             if time.perf_counter() - t0 < 0.05:
                 chunk = min(chunk * 2, 1 << 20)
             budget -= int(solver.steps[None]) - steps_before
+            if solver.wet and solver.dried[None]:
+                self._build_solver(flat=solver.flat, wet=False)
+                self.solver.h.from_numpy(saved[0])
+                self.solver.hu.from_numpy(saved[1])
+                for k, v in saved[2].items():
+                    getattr(self.solver, k)[None] = v
+                self.wall_time += time.perf_counter() - start
+                return self.run(t_end, max_steps=max_steps)
+            if solver.fixed_step:
+                solver.refresh_speed()      # no reduction each step: once a round for the check
             lam = float(solver.lam[None])
-            if not math.isfinite(lam) or self.t <= before:
+            if not (math.isfinite(lam) and math.isfinite(solver.total_depth())) or self.t <= before:
                 raise FloatingPointError(
                     f"the solution stopped being finite or advancing near t={self.t:.6g} "
                     f"(lambda_max={lam}); lower cfl or check the initial state")

@@ -14,6 +14,11 @@ The poster's third source term carries ``sum_j omega_j W'_ij``, which is exactly
 lattice with ghosts, so it is not computed. Time loops: ``advance_serial`` runs many steps in
 one launch (every loop serial; wins at small n where a parallel dispatch costs ~90 µs) and
 ``step_parallel`` runs one step with parallel loops. Both execute the same ``_one_step``.
+
+What a scene does not need is compiled away (``ti.static``), each giving the same bits as the
+general path: ``flat`` (Z constant: no source, X = 1), ``wet`` (a scene that stays wet: no
+wet/dry guards, no shoreline tests; ``dried`` flags a particle that falls to the shore depth so
+the caller can switch to the general path) and ``fixed_dt`` (no wave-speed reduction).
 """
 
 import numpy as np
@@ -29,8 +34,8 @@ class HybridSolver:
     """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
 
     def __init__(self, *, n, Z_internal, gradient, flux, integrator, bc, g, dtype,
-                 h_scale, specialize=True, order=1, limiter="minmod", shore_walls=False,
-                 pairs_once=True):
+                 h_scale, flat=False, wet=False, fixed_dt=False, order=1, limiter="minmod",
+                 shore_walls=False, pairs_once=True, fields=None):
         self.n = int(n)
         self.K = gradient.reach
         self.order = int(order)
@@ -53,7 +58,9 @@ class HybridSolver:
         eps = float(np.finfo(np.float64 if dtype == "f64" else np.float32).eps)
         self.xbar_tol = 64.0 * eps * gradient.abs_sum
         self.dry_eps2 = (1e-10 * h_scale) ** 2 if dtype == "f64" else (1e-5 * h_scale) ** 2
-        self.flat = bool(specialize and np.all(Z_internal == 0.0))   # no source, X == 1
+        self.flat = bool(flat)              # Z == 0 (the caller checked): no source, X == 1
+        self.wet = bool(wet)                # no dry particle can occur (guarded by ``dried``)
+        self.fixed_step = bool(fixed_dt)    # dt = fixed_dt: no wave-speed reduction
         self.shore_depth = 1e-6 * h_scale
         # Upper bound of the inflow ghosts' wave speed at the critical depth h_c = (q^2/g)^(1/3),
         # |u| + sqrt(g (h_c + Z)) <= 2 (g |q|)^(1/3) + sqrt(g Z): the step stays bounded when the
@@ -65,16 +72,34 @@ class HybridSolver:
 
         n_all, off = self.n + 2 * self.G, (-self.G,)
         real = self.real
-        self.h = ti.field(real, n_all, offset=off)
-        self.hu = ti.field(real, n_all, offset=off)
-        self.Z = ti.field(real, n_all, offset=off)
-        n_buffers = 1 if len(self.stage_weights) <= 2 else 2
+        if fields is None:
+            fields = tuple(ti.field(real, n_all, offset=off) for _ in range(3))
+        self.h, self.hu, self.Z = fields            # given: reused from a solver being replaced
+        # Forward Euler updates in place (``_stage``); the reference path needs a buffer.
+        stages = len(self.stage_weights)
+        n_buffers = stages - 1 if self.pairs_once else max(1, stages - 1)
         self.buffers = [(ti.field(real, n_all, offset=off), ti.field(real, n_all, offset=off))
                         for _ in range(n_buffers)]
         if self.order == 2:
             self.slope_H, self.slope_u, self.slope_X = (ti.field(real, n_all, offset=off)
                                                         for _ in range(3))
-            self.near_shore = ti.field(ti.i8, n_all, offset=off)
+            if not self.wet:
+                self.near_shore = ti.field(ti.i8, n_all, offset=off)
+        if self.pairs_once and stages == 1 and self.n_chunks > 1:
+            # h, hu at b - K .. b + K of each chunk boundary b, saved before an in-place update
+            self.halo_h, self.halo_hu = (ti.field(real, (self.n_chunks, 2 * self.K + 1))
+                                         for _ in range(2))
+        self.dried = ti.field(ti.i32, ())   # wet scenes: set when h fell to the shore depth
+        # Per stage: (source, destination, in place?, track the wave speed?). Stage s reads the
+        # previous stage's output; the last writes the state, in place for forward Euler.
+        state, bufs = (self.h, self.hu), self.buffers
+        self.copy_back = stages == 1 and not self.pairs_once
+        self._stage_plan = []
+        for s in range(stages):
+            src = state if s == 0 else bufs[(s - 1) % len(bufs)]
+            dst = bufs[0] if self.copy_back else (state if s == stages - 1 else bufs[s % len(bufs)])
+            self._stage_plan.append((src, dst, dst is src,
+                                     s == stages - 1 and not self.copy_back and not self.fixed_step))
         self.t = ti.field(ti.f64, ())
         self.dt = ti.field(ti.f64, ())
         self.lam = ti.field(real, ())
@@ -95,7 +120,9 @@ class HybridSolver:
     def _velocity(self, h, hu):
         """``u = hu / h``, desingularized on thin films as ``2 h hu / (h^2 + max(h^2, eps^2))``."""
         u = ti.cast(0.0, self.real)
-        if h * h >= ti.static(self.dry_eps2):
+        if ti.static(self.wet):
+            u = hu / h
+        elif h * h >= ti.static(self.dry_eps2):
             u = hu / h
         elif h > 0.0:
             u = 2.0 * h * hu / (h * h + self.real(self.dry_eps2))
@@ -108,17 +135,29 @@ class HybridSolver:
     @ti.func
     def _fraction(self, h, H):
         """Water fraction ``X = h / H``; 1 where ``H = 0`` (dry at the lowest point, so ``Z = 0``)."""
-        return h / H if H > 0.0 else ti.cast(1.0, self.real)
+        X = ti.cast(1.0, self.real)
+        if ti.static(self.wet):
+            X = h / H
+        elif H > 0.0:
+            X = h / H
+        return X
 
     @ti.func
-    def _primitives(self, hb: ti.template(), hub: ti.template(), m):
-        """``(H, u, X)`` at particle ``m``; ``X = 1`` where ``H = 0`` (dry at the lowest point)."""
-        h = hb[m]
-        H = h + self.Z[m]
+    def _state_of(self, h, hu, Z):
+        """``(h, H, u, X, c)`` of one particle as a vector, ``c = sqrt(g H)`` (computed once
+        per particle, not once per pair); ``X = 1`` where ``H = 0`` (dry at the lowest point)."""
+        H = h + Z
         X = ti.cast(1.0, self.real)
         if ti.static(not self.flat):
             X = self._fraction(h, H)
-        return H, self._velocity(h, hub[m]), X
+        c = ti.sqrt(self.real(self.g_value) * H)
+        return ti.Vector([h, H, self._velocity(h, hu), X, c], dt=self.real)
+
+    @ti.func
+    def _primitives(self, hb: ti.template(), hub: ti.template(), m):
+        """``(H, u, X)`` at particle ``m``."""
+        st = self._state_of(hb[m], hub[m], self.Z[m])
+        return st[1], st[2], st[3]
 
     @ti.func
     def _compute_slopes(self, hb: ti.template(), hub: ti.template()):
@@ -132,8 +171,9 @@ class HybridSolver:
             self.slope_H[m] = limit(H2 - H1, H1 - H0)
             self.slope_u[m] = limit(u2 - u1, u1 - u0)
             self.slope_X[m] = limit(X2 - X1, X1 - X0)
-            self.near_shore[m] = ti.cast(ti.min(hb[m - 1], hb[m], hb[m + 1])
-                                         <= self.real(self.shore_depth), ti.i8)
+            if ti.static(not self.wet):
+                self.near_shore[m] = ti.cast(ti.min(hb[m - 1], hb[m], hb[m + 1])
+                                             <= self.real(self.shore_depth), ti.i8)
 
     @ti.func
     def _pair(self, hb: ti.template(), hub: ti.template(), L, R, k: ti.template()):
@@ -151,26 +191,28 @@ class HybridSolver:
 
     @ti.func
     def _state(self, hb: ti.template(), hub: ti.template(), m):
-        """``(h, H, u, X)`` at particle ``m`` as a vector."""
-        H, u, X = self._primitives(hb, hub, m)
-        return ti.Vector([hb[m], H, u, X], dt=self.real)
+        """``(h, H, u, X, c)`` at particle ``m``."""
+        return self._state_of(hb[m], hub[m], self.Z[m])
 
     @ti.func
     def _pair_of(self, L, R, k: ti.template(), state_L, state_R):
-        """``_pair`` from the particles' ``(h, H, u, X)`` vectors."""
+        """``_pair`` from the particles' ``(h, H, u, X, c)`` vectors."""
         g = self.real(self.g_value)
-        h_L, H_L, u_L, X_L = state_L[0], state_L[1], state_L[2], state_L[3]
-        h_R, H_R, u_R, X_R = state_R[0], state_R[1], state_R[2], state_R[3]
+        h_L, H_L, u_L, X_L, c_L = state_L[0], state_L[1], state_L[2], state_L[3], state_L[4]
+        h_R, H_R, u_R, X_R, c_R = state_R[0], state_R[1], state_R[2], state_R[3], state_R[4]
         wall = 0
-        if ti.static(self.shore_walls and not self.flat):
+        if ti.static(self.shore_walls and not self.flat and not self.wet):
             if h_R <= 0.0 and h_L > 0.0 and self.Z[R] >= H_L:
-                H_R, u_R, X_R = H_L, -u_L, X_L
+                H_R, u_R, X_R, c_R = H_L, -u_L, X_L, c_L
                 wall = 1
             elif h_L <= 0.0 and h_R > 0.0 and self.Z[L] >= H_R:
-                H_L, u_L, X_L = H_R, -u_R, X_R
+                H_L, u_L, X_L, c_L = H_R, -u_R, X_R, c_R
                 wall = 1
         if ti.static(self.order == 2):
-            if wall == 0 and self.near_shore[L] == 0 and self.near_shore[R] == 0:
+            smooth = wall == 0
+            if ti.static(not self.wet):
+                smooth = smooth and self.near_shore[L] == 0 and self.near_shore[R] == 0
+            if smooth:
                 half = ti.static(0.5 * k)       # first order next to a shoreline
                 H_L, H_R = (limiters.between(H_L + half * self.slope_H[L], H_L, H_R),
                             limiters.between(H_R - half * self.slope_H[R], H_L, H_R))
@@ -179,7 +221,9 @@ class HybridSolver:
                 if ti.static(not self.flat):
                     X_L, X_R = (limiters.between(X_L + half * self.slope_X[L], X_L, X_R),
                                 limiters.between(X_R - half * self.slope_X[R], X_L, X_R))
-        F_H, F_q = self.flux(H_L, u_L, H_R, u_R, g)
+                c_L = ti.sqrt(g * H_L)
+                c_R = ti.sqrt(g * H_R)
+        F_H, F_q = self.flux(H_L, u_L, c_L, H_R, u_R, c_R, g)
         out = ti.Vector([F_H, F_q, 0.0, 0.0, 0.0, 0.0], dt=self.real)
         if ti.static(not self.flat):
             X, H = X_L, H_L
@@ -211,17 +255,18 @@ class HybridSolver:
             acc += self.real(self.coeffs[k - 1]) * (right - left)
             x_lo = ti.min(x_lo, right[5], left[5])
             x_hi = ti.max(x_hi, right[5], left[5])
-        return self._finish(hb, i, acc, x_lo, x_hi)
+        return self._finish(self._state(hb, hub, i), acc, x_lo, x_hi)
 
     @ti.func
-    def _finish(self, hb: ti.template(), i, acc, x_lo, x_hi):
-        """Rates at ``i`` from the pair sums ``acc`` and the range of ``X_ij - 1`` (see _rates)."""
+    def _finish(self, state_i, acc, x_lo, x_hi):
+        """Rates at particle ``i`` (state ``(h, H, u, X, c)``) from the pair sums ``acc`` and
+        the range of ``X_ij - 1`` over its pairs (see _rates)."""
         rate_h = -acc[0]
         rate_hu = -acc[1]
         if ti.static(not self.flat):
             g = self.real(self.g_value)
-            H_i = hb[i] + self.Z[i]
-            X_i = self._fraction(hb[i], H_i)
+            H_i = state_i[1]
+            X_i = state_i[3]
             lo = ti.min(x_lo + 1.0, X_i)
             hi = ti.max(x_hi + 1.0, X_i)
             x_bar = X_i
@@ -241,18 +286,47 @@ class HybridSolver:
                            self.real(self.right.value), g)
 
     @ti.func
+    def _save_halos(self, hb: ti.template(), hub: ti.template()):
+        """Keep ``h, hu`` at ``b - K .. b + K`` of every inner chunk boundary ``b`` before an
+        in-place stage overwrites them (a chunk reads ``K`` particles into each neighbour)."""
+        for c, j in ti.ndrange((1, self.n_chunks), 2 * self.K + 1):
+            m = c * self.chunk - self.K + j
+            self.halo_h[c, j] = hb[m]
+            self.halo_hu[c, j] = hub[m]
+
+    @ti.func
+    def _load(self, src_h: ti.template(), src_hu: ti.template(), in_place: ti.template(),
+              m, start, end):
+        """State of particle ``m`` as the chunk ``[start, end)`` must see it: from before this
+        stage, i.e. from the halo copy where a neighbouring chunk may already have updated it."""
+        h = src_h[m]
+        hu = src_hu[m]
+        if ti.static(in_place and self.n_chunks > 1):
+            if m < start and m >= 0:
+                h = self.halo_h[start // self.chunk, m - start + self.K]
+                hu = self.halo_hu[start // self.chunk, m - start + self.K]
+            elif m >= end and m < self.n:
+                h = self.halo_h[end // self.chunk, m - end + self.K]
+                hu = self.halo_hu[end // self.chunk, m - end + self.K]
+        return self._state_of(h, hu, self.Z[m])
+
+    @ti.func
     def _stage(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
-               dst_hu: ti.template(), a: ti.template(), track_speed: ti.template()):
+               dst_hu: ti.template(), a: ti.template(), track_speed: ti.template(),
+               in_place: ti.template()):
         """``dst = u0 + (1 - a)(src + dt L(src) - u0)`` with ``u0 = (h, hu)``.
 
         With ``pairs_once`` each pair is evaluated once: particles are swept in chunks (the
         parallel loop), and inside a chunk the pair ``(m - k, m)`` a particle needs on its left
         is the right pair ``(m', m' + k)`` computed ``k`` particles earlier, kept in a sliding
         window of registers. Sums are formed in the same order as evaluating every pair from
-        both sides, so both give the same bits.
+        both sides, so both give the same bits. A particle's state is read once, ``K`` steps
+        ahead, so ``in_place`` (``dst`` is ``src``: forward Euler) is safe inside a chunk; reads
+        across chunk boundaries come from ``_save_halos``.
         """
         if ti.static(self.pairs_once):
             K = ti.static(self.K)
+            S = ti.static(5)                                   # (h, H, u, X, c)
             depth = ti.static([k * (k - 1) // 2 for k in range(1, K + 2)])  # window row offsets
             # Taichi's CPU backend runs a range-for of only a few hundred iterations on one
             # thread, so the loop runs over particles and the first of each chunk sweeps it.
@@ -263,15 +337,16 @@ class HybridSolver:
                 end = ti.min(start + self.chunk, self.n)
                 window = ti.Matrix.zero(self.real, depth[K], 6)    # window[depth[k-1] + j]: R_k(m-1-j)
                 chunk_speed = ti.cast(0.0, self.real)
-                states = ti.Matrix.zero(self.real, K + 1, 4)      # (h, H, u, X) at m .. m + K
+                chunk_min_h = ti.cast(np.inf, self.real)
+                states = ti.Matrix.zero(self.real, K + 1, S)      # states of m .. m + K
                 for j in ti.static(range(K + 1)):
-                    st = self._state(src_h, src_hu, start - K + j)
-                    for c in ti.static(range(4)):
+                    st = self._load(src_h, src_hu, in_place, start - K + j, start, end)
+                    for c in ti.static(range(S)):
                         states[j, c] = st[c]
                 for m in range(start - K, end):
-                    rights = [self._pair_of(m, m + k, k,
-                                            ti.Vector([states[0, c] for c in ti.static(range(4))]),
-                                            ti.Vector([states[k, c] for c in ti.static(range(4))]))
+                    own = ti.Vector([states[0, c] for c in ti.static(range(S))])
+                    rights = [self._pair_of(m, m + k, k, own,
+                                            ti.Vector([states[k, c] for c in ti.static(range(S))]))
                               for k in ti.static(range(1, K + 1))]
                     if m >= start:
                         acc = ti.Vector.zero(self.real, 6)
@@ -283,9 +358,11 @@ class HybridSolver:
                             acc += self.real(self.coeffs[k - 1]) * (rights[k - 1] - left)
                             x_lo = ti.min(x_lo, rights[k - 1][5], left[5])
                             x_hi = ti.max(x_hi, rights[k - 1][5], left[5])
-                        rate_h, rate_hu = self._finish(src_h, m, acc, x_lo, x_hi)
-                        chunk_speed = ti.max(chunk_speed, self._update(
-                            src_h, src_hu, dst_h, dst_hu, a, track_speed, m, rate_h, rate_hu))
+                        rate_h, rate_hu = self._finish(own, acc, x_lo, x_hi)
+                        h_new, speed = self._update(src_h, src_hu, dst_h, dst_hu, a, track_speed,
+                                                    m, rate_h, rate_hu)
+                        chunk_speed = ti.max(chunk_speed, speed)
+                        chunk_min_h = ti.min(chunk_min_h, h_new)
                     for k in ti.static(range(1, K + 1)):
                         for j in ti.static(range(k - 1, 0, -1)):
                             for c in ti.static(range(6)):
@@ -293,20 +370,27 @@ class HybridSolver:
                         for c in ti.static(range(6)):
                             window[depth[k - 1], c] = rights[k - 1][c]
                     for j in ti.static(range(K)):
-                        for c in ti.static(range(4)):
+                        for c in ti.static(range(S)):
                             states[j, c] = states[j + 1, c]
                     if m + K + 1 < self.n + self.G:
-                        nxt = self._state(src_h, src_hu, m + K + 1)
-                        for c in ti.static(range(4)):
+                        nxt = self._load(src_h, src_hu, in_place, m + K + 1, start, end)
+                        for c in ti.static(range(S)):
                             states[K, c] = nxt[c]
                 if ti.static(track_speed):
                     ti.atomic_max(self.lam[None], chunk_speed)     # one atomic per chunk
+                if ti.static(self.wet):
+                    if chunk_min_h <= self.real(self.shore_depth):
+                        self.dried[None] = 1
         else:
             for i in range(self.n):
                 rate_h, rate_hu = self._rates(src_h, src_hu, i)
-                speed = self._update(src_h, src_hu, dst_h, dst_hu, a, track_speed, i, rate_h, rate_hu)
+                h_new, speed = self._update(src_h, src_hu, dst_h, dst_hu, a, track_speed, i,
+                                            rate_h, rate_hu)
                 if ti.static(track_speed):
                     ti.atomic_max(self.lam[None], speed)
+                if ti.static(self.wet):
+                    if h_new <= self.real(self.shore_depth):
+                        self.dried[None] = 1
 
     @ti.func
     def _update(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
@@ -314,7 +398,8 @@ class HybridSolver:
                 rate_h, rate_hu):
         """The stage at one particle, in increment form (no systematic mass drift from
         ``a + (1 - a) != 1`` in floating point); ``clipped_mass`` sums what clipping ``h < 0``
-        to zero added (a diagnostic). Returns the new wave speed (0 unless ``track_speed``)."""
+        to zero added (a diagnostic). Returns the new depth and wave speed (0 unless
+        ``track_speed``)."""
         dt = ti.cast(self.dt[None], self.real)
         h_new = src_h[i] + dt * rate_h
         hu_new = src_hu[i] + dt * rate_hu
@@ -331,43 +416,44 @@ class HybridSolver:
         speed = ti.cast(0.0, self.real)
         if ti.static(track_speed):
             speed = self._wave_speed(h_new, hu_new, self.Z[i])
-        return speed
+        return h_new, speed
 
     @ti.func
     def _copy_back(self, src_h: ti.template(), src_hu: ti.template()):
+        """Forward Euler on the reference path (``pairs_once=False``): buffer to state."""
         for i in range(self.n):
             self.h[i] = src_h[i]
             self.hu[i] = src_hu[i]
-            ti.atomic_max(self.lam[None], self._wave_speed(src_h[i], src_hu[i], self.Z[i]))
+            if ti.static(not self.fixed_step):
+                ti.atomic_max(self.lam[None], self._wave_speed(src_h[i], src_hu[i], self.Z[i]))
 
     @ti.func
     def _one_step(self, t_end):
         """One time step of at most ``t_end - t``; lands exactly on ``t_end``."""
         remaining = t_end - self.t[None]
         dt = self.fixed_dt[None]
-        if dt <= 0.0:
-            lam = ti.max(ti.cast(self.lam[None], ti.f64), self.lam_floor)
-            dt = remaining
-            if lam > 0.0:
-                dt = self.cfl[None] / (lam * self.abs_sum)
+        if ti.static(not self.fixed_step):
+            if dt <= 0.0:
+                lam = ti.max(ti.cast(self.lam[None], ti.f64), self.lam_floor)
+                dt = remaining
+                if lam > 0.0:
+                    dt = self.cfl[None] / (lam * self.abs_sum)
         finishing = dt >= remaining
         if finishing:
             dt = remaining
         self.dt[None] = dt
-        self.lam[None] = 0.0
-        weights = ti.static(self.stage_weights)
-        stages = ti.static(len(weights))
-        bufs = ti.static(self.buffers)
-        for s in ti.static(range(stages)):
-            src = ti.static((self.h, self.hu) if s == 0 else bufs[(s - 1) % len(bufs)])
-            dst = ti.static((self.h, self.hu) if (s == stages - 1 and stages > 1)
-                            else bufs[s % len(bufs)])
+        if ti.static(not self.fixed_step):
+            self.lam[None] = 0.0
+        for s in ti.static(range(len(self.stage_weights))):
+            src, dst, in_place, track = ti.static(self._stage_plan[s])
             self._fill_ghosts(src[0], src[1])
             if ti.static(self.order == 2):
                 self._compute_slopes(src[0], src[1])
-            self._stage(src[0], src[1], dst[0], dst[1], weights[s], stages > 1 and s == stages - 1)
-        if ti.static(stages == 1):
-            self._copy_back(bufs[0][0], bufs[0][1])
+            if ti.static(in_place and self.n_chunks > 1):
+                self._save_halos(src[0], src[1])
+            self._stage(src[0], src[1], dst[0], dst[1], self.stage_weights[s], track, in_place)
+        if ti.static(self.copy_back):
+            self._copy_back(self.buffers[0][0], self.buffers[0][1])
         if finishing:
             self.t[None] = t_end
         else:
@@ -399,3 +485,11 @@ class HybridSolver:
         self.lam[None] = 0.0
         for i in range(self.n):
             ti.atomic_max(self.lam[None], self._wave_speed(self.h[i], self.hu[i], self.Z[i]))
+
+    @ti.kernel
+    def total_depth(self) -> ti.f64:
+        """``sum_i h_i``: NaN or Inf if any particle is (a max-reduction would skip NaN)."""
+        total = 0.0
+        for i in range(self.n):
+            total += ti.cast(self.h[i], ti.f64)
+        return total

@@ -208,7 +208,7 @@ def add_water(viewer, x, *, remove=False, height=None, width=None) -> float:
     width = viewer.hump_width if width is None else float(width)
     delta = _add_hump(sim.solver.h, sim.solver.hu, sim.n, sim.domain[0], sim.dx, float(x),
                       width, -abs(height) if remove else abs(height)) * sim.dx
-    sim.solver.refresh_speed()
+    sim.state_modified()
     viewer.added_mass += delta
     return delta
 
