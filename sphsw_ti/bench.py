@@ -10,8 +10,12 @@ to CSV files and PNG plots in one folder, and a summary table to the terminal:
   ``jit_s = build_s + first_run_s - warm_s``.
 - ``time_to_accuracy.csv``: the warm time each solver needs for L1(h) = 1e-3, interpolated
   log-log between the two sizes that bracket it, and its ratio to sphsw_ti's baseline variant.
-- ``throughput.csv``: particle-steps per second against ``n`` for f64/f32 and serial/parallel
-  time loops; ``memory.csv``: bytes of the solver's Taichi fields per particle.
+- ``throughput.csv``: particle-steps per second against ``n`` for f64/f32, serial/parallel
+  time loops and two schemes (``poster``: order 1, kappa 3, forward Euler; ``default``: the
+  package defaults); ``memory.csv``: bytes of the solver's Taichi fields per particle.
+- ``skips.csv``: for each thing a scene may compile away (flat topography, a scene that cannot
+  dry, fixed ``dt``), the warm time of the general path and of the specialized one on a scene
+  that allows it, the speed-up, and whether both gave the same bits.
 
 The peer is Clawpack's pyclaw (``pip install -e ".[compare]"``, needs gfortran), classic
 solver at order 1 and 2 with the f-wave bathymetry Riemann solver; without it the peer is
@@ -35,13 +39,16 @@ import numpy as np
 from . import cases
 
 PROBLEMS = {"stoker": "stoker", "bump": "bump_transcritical", "thacker": "thacker"}
-BASELINE = {"integrator": "ssprk2", "kernel": "bell", "kappa": 3.0, "dtype": "f64", "flux": "hll"}
+# the package defaults (Simulation's keyword defaults), spelled out so the table says what ran
+BASELINE = {"order": 2, "kappa": 2.0, "limiter": "mc", "integrator": "ssprk2", "kernel": "bell",
+            "dtype": "f64", "flux": "hll"}
+POSTER = {"order": 1, "kappa": 3.0, "integrator": "euler"}     # the poster's first-order scheme
 # one axis changed at a time from the baseline; an axis whose keyword the installed
-# Simulation lacks (``order`` before MUSCL lands) is left out, see variants()
-AXES = (("order", (2,)), ("integrator", ("euler", "ssprk3")),
-        ("kernel", ("wendland_c2", "cubic_spline")), ("kappa", (2.0, 4.5)),
+# Simulation lacks is left out, see variants()
+AXES = (("integrator", ("euler", "ssprk3")), ("limiter", ("minmod",)),
+        ("kernel", ("wendland_c2", "cubic_spline")), ("kappa", (3.0,)),
         ("dtype", ("f32",)), ("flux", ("rusanov",)))
-QUICK_AXES = (("order", (2,)), ("integrator", ("euler",)), ("dtype", ("f32",)))
+QUICK_AXES = (("integrator", ("euler",)), ("dtype", ("f32",)))
 SIZES = (100, 200, 400, 800, 1600, 3200, 6400)
 QUICK_SIZES = (100, 200, 400, 800)
 THROUGHPUT_SIZES = (1_000, 10_000, 100_000, 1_000_000, 10_000_000)
@@ -50,8 +57,11 @@ TARGET_L1 = 1e-3
 WP_COLUMNS = ["solver", "variant", "problem", "n", "L1", "Linf", "steps", "warm_s", "first_run_s",
               "build_s", "jit_s", "repeats", "mass_drift", "status"]
 TTA_COLUMNS = ["problem", "solver", "variant", "time_to_L1_1e-3_s", "how", "ratio_to_sphsw"]
-TP_COLUMNS = ["arch", "dtype", "loop", "n", "steps", "warm_s", "first_run_s",
+TP_COLUMNS = ["arch", "scheme", "dtype", "loop", "n", "steps", "warm_s", "first_run_s",
               "particle_steps_per_s", "status"]
+SKIP_COLUMNS = ["skip", "scene", "n", "loop", "steps", "general_s", "specialized_s", "speedup",
+                "same_bits"]
+SKIP_SIZES = (1_000, 100_000)
 MEM_COLUMNS = ["dtype", "integrator", "n", "field_bytes", "bytes_per_particle"]
 
 
@@ -84,7 +94,7 @@ def simulation_keywords() -> set:
 def variants(quick=False) -> list[tuple[str, dict]]:
     """``(name, Simulation keywords)``: the baseline, then one axis changed at a time."""
     available = simulation_keywords()
-    out = [("base", dict(BASELINE))]
+    out = [("base", dict(BASELINE)), ("poster", {**BASELINE, **POSTER})]
     for key, values in (QUICK_AXES if quick else AXES):
         if key not in available:
             continue
@@ -349,24 +359,27 @@ def accuracy_table(rows, target=TARGET_L1):
 
 
 # ----------------------------------------------------------------------------- throughput
-def throughput_simulation(n, dtype, loop, arch="cpu"):
-    """A wet dam break over a smooth bump with walls (the general, non-flat code path)."""
+THROUGHPUT_SCHEMES = {"poster": POSTER, "default": {}}
+
+
+def throughput_simulation(n, dtype, loop, arch="cpu", scheme="poster", **options):
+    """A wet dam break over a smooth bump with walls (non-flat topography, so the source runs)."""
     from .simulation import Simulation
     return Simulation((0.0, 50.0), n, topography=lambda x: 0.2 * np.exp(-((x - 35.0) / 3.0) ** 2),
                       h0=lambda x: np.where(x < 25.0, 2.0, 1.0), bc="wall", dtype=dtype,
-                      loop=loop, arch=arch)
+                      loop=loop, arch=arch, **THROUGHPUT_SCHEMES[scheme], **options)
 
 
 def _throughput_steps(n, target_s=1.0, est_rate=5e6):
     return int(max(5, min(20_000, target_s * est_rate / n)))
 
 
-def throughput_point(n, dtype, loop, *, arch="cpu"):
+def throughput_point(n, dtype, loop, *, arch="cpu", scheme="poster"):
     steps = _throughput_steps(n)
     holder = {}
 
     def build():
-        sim = throughput_simulation(n, dtype, loop, arch)
+        sim = throughput_simulation(n, dtype, loop, arch, scheme)
         holder["sim"] = sim
         return sim
 
@@ -377,6 +390,43 @@ def throughput_point(n, dtype, loop, *, arch="cpu"):
     res["particle_steps_per_s"] = n * steps / res["warm_s"]
     res["mem"] = field_bytes(holder["sim"].solver)
     return res
+
+
+# ----------------------------------------------------------------------------- skips
+def skip_scenes():
+    """``{skip: (scene label, Simulation keywords)}``: a scene that allows each skip."""
+    bump = lambda x: 0.2 * np.exp(-((x - 35.0) / 3.0) ** 2)       # noqa: E731
+    dam = lambda x: np.where(x < 25.0, 2.0, 1.0)                   # noqa: E731
+    return {"flat": ("wet dam break, flat bed", dict(topography=0.0, h0=dam)),
+            "wet": ("wet dam break over a bump", dict(topography=bump, h0=dam)),
+            "fixed_dt": ("wet dam break over a bump, dt fixed",
+                         dict(topography=bump, h0=dam, dt=None))}
+
+
+def skip_point(skip, n, loop, *, repeats=3):
+    """Warm time of ``specialize=[]`` and ``specialize=[skip]`` on the same scene and steps."""
+    from .simulation import Simulation
+    label, kw = skip_scenes()[skip]
+    steps = _throughput_steps(n, target_s=0.5)
+    if "dt" in kw:       # the adaptive step of this scene at t = 0, fixed
+        probe = Simulation((0.0, 50.0), n, bc="wall", **{**kw, "dt": None})
+        probe.run(1e9, max_steps=1)
+        kw = {**kw, "dt": float(probe.solver.dt[None])}
+    times, states = {}, {}
+    for name, specialize in (("general", []), ("specialized", [skip])):
+        sim = Simulation((0.0, 50.0), n, bc="wall", loop=loop, specialize=specialize, **kw)
+        assert sim.specialized == specialize, (skip, sim.specialized)
+
+        def run(sim=sim):
+            sim.reset()
+            sim.run(1e9, max_steps=steps)
+        res = measure(lambda sim=sim: sim, run, lambda _: {}, repeats=repeats)
+        times[name] = res["warm_s"]
+        states[name] = sim.state()
+    same = all(np.array_equal(states["general"][k], states["specialized"][k]) for k in ("h", "hu"))
+    return {"skip": skip, "scene": label, "n": n, "loop": loop, "steps": steps,
+            "general_s": times["general"], "specialized_s": times["specialized"],
+            "speedup": times["general"] / times["specialized"], "same_bits": same}
 
 
 # ----------------------------------------------------------------------------- plots
@@ -415,11 +465,11 @@ def plot_throughput(rows, out: Path) -> Path:
     groups = {}
     for r in rows:
         if r["status"] == "ok":
-            groups.setdefault((r["arch"], r["dtype"], r["loop"]), []).append(r)
-    for (arch, dtype, loop), rs in groups.items():
+            groups.setdefault((r["arch"], r.get("scheme", ""), r["dtype"], r["loop"]), []).append(r)
+    for (arch, scheme, dtype, loop), rs in groups.items():
         rs.sort(key=lambda r: r["n"])
         ax.loglog([r["n"] for r in rs], [r["particle_steps_per_s"] for r in rs], marker="o",
-                  label=f"{arch} {dtype} {loop}")
+                  label=f"{arch} {scheme} {dtype} {loop}")
     ax.set_xlabel("n (particles)")
     ax.set_ylabel("particle-steps / s")
     ax.set_title("throughput")
@@ -461,9 +511,9 @@ def _sweep(label, sizes, point, limit_s, progress, base_row):
 
 def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, variant_names=None,
               peer=True, throughput=True, throughput_sizes=None, limit_s=None, arch="cpu",
-              repeats=3, echo=print, progress=True) -> dict:
+              repeats=3, echo=print, progress=True, skips=True, skip_sizes=None) -> dict:
     """Run the benchmark; returns ``{"work_precision", "accuracy", "throughput", "memory",
-    "files", "notes"}`` and writes the CSVs and PNGs into ``out``."""
+    "skips", "files", "notes"}`` and writes the CSVs and PNGs into ``out``."""
     from . import runtime
     runtime.init(arch)
     out = Path(out)
@@ -489,8 +539,12 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
     notes.append(note)
     peers = [1, 2] if have_peer else []
     tp_sizes = list(throughput_sizes or (THROUGHPUT_SIZES[:-1] if quick else THROUGHPUT_SIZES))
-    tp_cfg = [(d, lp) for d in ("f64", "f32") for lp in ("serial", "parallel")] if throughput else []
-    total = len(problems) * (len(var) + len(peers)) * len(sizes) + len(tp_cfg) * len(tp_sizes)
+    tp_cfg = [(sch, d, lp) for sch in THROUGHPUT_SCHEMES for d in ("f64", "f32")
+              for lp in ("serial", "parallel")] if throughput else []
+    skip_cfg = [(sk, n, "serial" if n < 20_000 else "parallel") for sk in skip_scenes()
+                for n in (skip_sizes or SKIP_SIZES)] if skips else []
+    total = (len(problems) * (len(var) + len(peers)) * len(sizes) + len(tp_cfg) * len(tp_sizes)
+             + len(skip_cfg))
     prog = Progress(total, enabled=progress)
 
     wp = []
@@ -505,28 +559,34 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
                          {"solver": "pyclaw", "problem": problem,
                           "variant": f"order={order} {_fwave_solver_name(problem)}"})
     tp, mem = [], []
-    for dtype, loop in tp_cfg:
+    for scheme, dtype, loop in tp_cfg:
         prev = None
         for n in tp_sizes:
-            prog.step(f"throughput {dtype} {loop} n={n}")
-            row = {"arch": arch, "dtype": dtype, "loop": loop, "n": n}
+            prog.step(f"throughput {scheme} {dtype} {loop} n={n}")
+            row = {"arch": arch, "scheme": scheme, "dtype": dtype, "loop": loop, "n": n}
             # seconds per particle-step of the last size predict this one (first run + 3 warm)
             steps = _throughput_steps(n)
             if prev is not None and 4 * prev * n * steps > (20.0 if quick else 60.0):
                 tp.append({**row, "status": "skipped (predicted > limit)"})
                 continue
-            res = throughput_point(n, dtype, loop, arch=arch)
+            res = throughput_point(n, dtype, loop, arch=arch, scheme=scheme)
             prev = 1.0 / res["particle_steps_per_s"]
             tp.append({**row, **res})
             if loop == "serial":
-                mem.append({"dtype": dtype, "integrator": BASELINE["integrator"], "n": n,
+                integ = {**BASELINE, **THROUGHPUT_SCHEMES[scheme]}["integrator"]
+                mem.append({"dtype": dtype, "integrator": integ, "n": n,
                             "field_bytes": res["mem"], "bytes_per_particle": res["mem"] / n})
+    sk = []
+    for skip, n, loop in skip_cfg:
+        prog.step(f"skip {skip} n={n} {loop}")
+        sk.append(skip_point(skip, n, loop, repeats=repeats))
     prog.done()
     acc = accuracy_table(wp)
     files = []
     for name, cols, rows in (("work_precision.csv", WP_COLUMNS, wp),
                              ("time_to_accuracy.csv", TTA_COLUMNS, acc),
-                             ("throughput.csv", TP_COLUMNS, tp), ("memory.csv", MEM_COLUMNS, mem)):
+                             ("throughput.csv", TP_COLUMNS, tp), ("memory.csv", MEM_COLUMNS, mem),
+                             ("skips.csv", SKIP_COLUMNS, sk)):
         if rows:
             write_csv(out / name, cols, rows)
             files.append(out / name)
@@ -535,7 +595,7 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
     if tp:
         files.append(plot_throughput(tp, out))
     result = {"work_precision": wp, "accuracy": acc, "throughput": tp, "memory": mem,
-              "files": files, "notes": notes}
+              "skips": sk, "files": files, "notes": notes}
     if echo:
         echo(summary(result))
     return result
@@ -560,8 +620,12 @@ def summary(result) -> str:
         parts += ["", f"time to L1(h) = {TARGET_L1:g} (ratio = time / sphsw_ti base)",
                   _table(TTA_COLUMNS, result["accuracy"])]
     if result["throughput"]:
-        parts += ["", "throughput", _table(["arch", "dtype", "loop", "n", "steps", "warm_s",
-                                            "particle_steps_per_s", "status"], result["throughput"])]
+        parts += ["", "throughput", _table(["arch", "scheme", "dtype", "loop", "n", "steps",
+                                            "warm_s", "particle_steps_per_s", "status"],
+                                           result["throughput"])]
+    if result.get("skips"):
+        parts += ["", "skips (general = specialize=[], specialized = that skip only)",
+                  _table(SKIP_COLUMNS, result["skips"])]
     if result["memory"]:
         parts += ["", "memory of the solver's Taichi fields",
                   _table(MEM_COLUMNS, result["memory"])]

@@ -86,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="scheme variants by name, e.g. base integrator=euler dtype=f32")
     bench.add_argument("--no-peer", action="store_true", help="skip pyclaw even if installed")
     bench.add_argument("--no-throughput", action="store_true", help="skip throughput and memory")
+    bench.add_argument("--no-skips", action="store_true",
+                       help="skip the speed-up table of the compiled-away specializations")
     bench.add_argument("--arch", default="cpu", help="Taichi backend: cpu (default), cuda, ...")
     bench.set_defaults(func=cmd_bench)
 
@@ -193,7 +195,8 @@ def cmd_bench(args) -> int:
     try:
         bench.run_bench(args.out, quick=args.quick, problems=args.problems, sizes=args.sizes,
                         variant_names=args.variants, peer=not args.no_peer,
-                        throughput=not args.no_throughput, arch=args.arch)
+                        throughput=not args.no_throughput, skips=not args.no_skips,
+                        arch=args.arch)
     except ERRORS as exc:
         return _fail(_first_line(exc))
     return 0
