@@ -43,6 +43,7 @@ class HybridSolver:
         self.pairs_once = bool(pairs_once)
         self.chunk = 8192                                  # particles a parallel task sweeps
         self.n_chunks = (self.n + self.chunk - 1) // self.chunk
+        self.spread = 256             # loop slots per chunk, see _stage
         self.limiter = limiter
         self.G = self.K + (1 if self.order == 2 else 0)   # slopes of the outermost pair members
         self.real = {"f64": ti.f64, "f32": ti.f32}[dtype]
@@ -329,11 +330,13 @@ class HybridSolver:
             S = ti.static(5)                                   # (h, H, u, X, c)
             depth = ti.static([k * (k - 1) // 2 for k in range(1, K + 2)])  # window row offsets
             # Taichi's CPU backend runs a range-for of only a few hundred iterations on one
-            # thread, so the loop runs over particles and the first of each chunk sweeps it.
-            for first in range(self.n):
-                if first % self.chunk != 0:
+            # thread (even with block_dim=1), so the loop runs over `spread` slots per chunk
+            # and the first slot sweeps it: both threads work, and 256 slots cost far less
+            # than a slot per particle (measured 35 -> 40 M particle-steps/s on one core).
+            for slot in range(self.n_chunks * self.spread):
+                if slot % self.spread != 0:
                     continue
-                start = first
+                start = (slot // self.spread) * self.chunk
                 end = ti.min(start + self.chunk, self.n)
                 window = ti.Matrix.zero(self.real, depth[K], 6)    # window[depth[k-1] + j]: R_k(m-1-j)
                 chunk_speed = ti.cast(0.0, self.real)
