@@ -81,14 +81,9 @@ class HybridSolver:
         n_buffers = stages - 1 if self.pairs_once else max(1, stages - 1)
         self.buffers = [(ti.field(real, n_all, offset=off), ti.field(real, n_all, offset=off))
                         for _ in range(n_buffers)]
-        if self.order == 2:
-            self.slope_H, self.slope_u, self.slope_X = (ti.field(real, n_all, offset=off)
-                                                        for _ in range(3))
-            if not self.wet:
-                self.near_shore = ti.field(ti.i8, n_all, offset=off)
         if self.pairs_once and stages == 1 and self.n_chunks > 1:
-            # h, hu at b - K .. b + K of each chunk boundary b, saved before an in-place update
-            self.halo_h, self.halo_hu = (ti.field(real, (self.n_chunks, 2 * self.K + 1))
+            # h, hu at b - G .. b + G of each chunk boundary b, saved before an in-place update
+            self.halo_h, self.halo_hu = (ti.field(real, (self.n_chunks, 2 * self.G + 1))
                                          for _ in range(2))
         self.dried = ti.field(ti.i32, ())   # wet scenes: set when h fell to the shore depth
         # Per stage: (source, destination, in place?, track the wave speed?). Stage s reads the
@@ -155,26 +150,30 @@ class HybridSolver:
         return ti.Vector([h, H, self._velocity(h, hu), X, c], dt=self.real)
 
     @ti.func
-    def _primitives(self, hb: ti.template(), hub: ti.template(), m):
-        """``(H, u, X)`` at particle ``m``."""
-        st = self._state_of(hb[m], hub[m], self.Z[m])
-        return st[1], st[2], st[3]
+    def _row(self, matrix: ti.template(), j: ti.template()):
+        """Row ``j`` (compile-time) of a register matrix as a vector."""
+        return ti.Vector([matrix[j, c] for c in ti.static(range(matrix.m))])
 
     @ti.func
-    def _compute_slopes(self, hb: ti.template(), hub: ti.template()):
-        """Limited per-cell slopes of ``(H, u, X)`` from the nearest neighbours, for every
-        particle a pair can reach, and whether each stencil holds a (nearly) dry particle."""
-        for m in range(-self.K, self.n + self.K):
-            H0, u0, X0 = self._primitives(hb, hub, m - 1)
-            H1, u1, X1 = self._primitives(hb, hub, m)
-            H2, u2, X2 = self._primitives(hb, hub, m + 1)
+    def _slope_of(self, st0, st1, st2):
+        """Order 2: limited slopes of ``(H, u, X)`` at the middle of three consecutive particle
+        states, and ``1`` in the last slot if the stencil holds a (nearly) dry particle."""
+        out = ti.Vector.zero(self.real, 4)
+        if ti.static(self.order == 2):
             limit = ti.static(limiters.LIMITERS[self.limiter])
-            self.slope_H[m] = limit(H2 - H1, H1 - H0)
-            self.slope_u[m] = limit(u2 - u1, u1 - u0)
-            self.slope_X[m] = limit(X2 - X1, X1 - X0)
+            near = ti.cast(0.0, self.real)
             if ti.static(not self.wet):
-                self.near_shore[m] = ti.cast(ti.min(hb[m - 1], hb[m], hb[m + 1])
-                                             <= self.real(self.shore_depth), ti.i8)
+                if ti.min(st0[0], st1[0], st2[0]) <= self.real(self.shore_depth):
+                    near = 1.0
+            out = ti.Vector([limit(st2[1] - st1[1], st1[1] - st0[1]),
+                             limit(st2[2] - st1[2], st1[2] - st0[2]),
+                             limit(st2[3] - st1[3], st1[3] - st0[3]), near], dt=self.real)
+        return out
+
+    @ti.func
+    def _slope(self, hb: ti.template(), hub: ti.template(), m):
+        return self._slope_of(self._state(hb, hub, m - 1), self._state(hb, hub, m),
+                              self._state(hb, hub, m + 1))
 
     @ti.func
     def _pair(self, hb: ti.template(), hub: ti.template(), L, R, k: ti.template()):
@@ -188,7 +187,8 @@ class HybridSolver:
         free surface is a wall for both (the dry state is replaced by the mirror image of the wet one), so the
         pair moves no mass and the lake at rest holds at a shoreline.
         """
-        return self._pair_of(L, R, k, self._state(hb, hub, L), self._state(hb, hub, R))
+        return self._pair_of(L, R, k, self._state(hb, hub, L), self._state(hb, hub, R),
+                             self._slope(hb, hub, L), self._slope(hb, hub, R))
 
     @ti.func
     def _state(self, hb: ti.template(), hub: ti.template(), m):
@@ -196,8 +196,9 @@ class HybridSolver:
         return self._state_of(hb[m], hub[m], self.Z[m])
 
     @ti.func
-    def _pair_of(self, L, R, k: ti.template(), state_L, state_R):
-        """``_pair`` from the particles' ``(h, H, u, X, c)`` vectors."""
+    def _pair_of(self, L, R, k: ti.template(), state_L, state_R, slope_L, slope_R):
+        """``_pair`` from the particles' ``(h, H, u, X, c)`` vectors and (order 2) their
+        ``_slope_of`` vectors."""
         g = self.real(self.g_value)
         h_L, H_L, u_L, X_L, c_L = state_L[0], state_L[1], state_L[2], state_L[3], state_L[4]
         h_R, H_R, u_R, X_R, c_R = state_R[0], state_R[1], state_R[2], state_R[3], state_R[4]
@@ -212,16 +213,16 @@ class HybridSolver:
         if ti.static(self.order == 2):
             smooth = wall == 0
             if ti.static(not self.wet):
-                smooth = smooth and self.near_shore[L] == 0 and self.near_shore[R] == 0
+                smooth = smooth and slope_L[3] == 0.0 and slope_R[3] == 0.0
             if smooth:
                 half = ti.static(0.5 * k)       # first order next to a shoreline
-                H_L, H_R = (limiters.between(H_L + half * self.slope_H[L], H_L, H_R),
-                            limiters.between(H_R - half * self.slope_H[R], H_L, H_R))
-                u_L, u_R = (limiters.between(u_L + half * self.slope_u[L], u_L, u_R),
-                            limiters.between(u_R - half * self.slope_u[R], u_L, u_R))
+                H_L, H_R = (limiters.between(H_L + half * slope_L[0], H_L, H_R),
+                            limiters.between(H_R - half * slope_R[0], H_L, H_R))
+                u_L, u_R = (limiters.between(u_L + half * slope_L[1], u_L, u_R),
+                            limiters.between(u_R - half * slope_R[1], u_L, u_R))
                 if ti.static(not self.flat):
-                    X_L, X_R = (limiters.between(X_L + half * self.slope_X[L], X_L, X_R),
-                                limiters.between(X_R - half * self.slope_X[R], X_L, X_R))
+                    X_L, X_R = (limiters.between(X_L + half * slope_L[2], X_L, X_R),
+                                limiters.between(X_R - half * slope_R[2], X_L, X_R))
                 c_L = ti.sqrt(g * H_L)
                 c_R = ti.sqrt(g * H_R)
         F_H, F_q = self.flux(H_L, u_L, c_L, H_R, u_R, c_R, g)
@@ -288,10 +289,10 @@ class HybridSolver:
 
     @ti.func
     def _save_halos(self, hb: ti.template(), hub: ti.template()):
-        """Keep ``h, hu`` at ``b - K .. b + K`` of every inner chunk boundary ``b`` before an
-        in-place stage overwrites them (a chunk reads ``K`` particles into each neighbour)."""
-        for c, j in ti.ndrange((1, self.n_chunks), 2 * self.K + 1):
-            m = c * self.chunk - self.K + j
+        """Keep ``h, hu`` at ``b - G .. b + G`` of every inner chunk boundary ``b`` before an
+        in-place stage overwrites them (a chunk reads ``G`` particles into each neighbour)."""
+        for c, j in ti.ndrange((1, self.n_chunks), 2 * self.G + 1):
+            m = c * self.chunk - self.G + j
             self.halo_h[c, j] = hb[m]
             self.halo_hu[c, j] = hub[m]
 
@@ -304,11 +305,11 @@ class HybridSolver:
         hu = src_hu[m]
         if ti.static(in_place and self.n_chunks > 1):
             if m < start and m >= 0:
-                h = self.halo_h[start // self.chunk, m - start + self.K]
-                hu = self.halo_hu[start // self.chunk, m - start + self.K]
+                h = self.halo_h[start // self.chunk, m - start + self.G]
+                hu = self.halo_hu[start // self.chunk, m - start + self.G]
             elif m >= end and m < self.n:
-                h = self.halo_h[end // self.chunk, m - end + self.K]
-                hu = self.halo_hu[end // self.chunk, m - end + self.K]
+                h = self.halo_h[end // self.chunk, m - end + self.G]
+                hu = self.halo_hu[end // self.chunk, m - end + self.G]
         return self._state_of(h, hu, self.Z[m])
 
     @ti.func
@@ -321,12 +322,16 @@ class HybridSolver:
         parallel loop), and inside a chunk the pair ``(m - k, m)`` a particle needs on its left
         is the right pair ``(m', m' + k)`` computed ``k`` particles earlier, kept in a sliding
         window of registers. Sums are formed in the same order as evaluating every pair from
-        both sides, so both give the same bits. A particle's state is read once, ``K`` steps
-        ahead, so ``in_place`` (``dst`` is ``src``: forward Euler) is safe inside a chunk; reads
-        across chunk boundaries come from ``_save_halos``.
+        both sides, so both give the same bits. Order 2 keeps the states one particle wider and
+        the limited slopes of ``m .. m + K`` in registers too, each computed once, as the window
+        moves. A particle's state is read once, ``G`` particles ahead, so ``in_place`` (``dst``
+        is ``src``: forward Euler) is safe inside a chunk; reads across chunk boundaries come
+        from ``_save_halos``.
         """
         if ti.static(self.pairs_once):
             K = ti.static(self.K)
+            o = ti.static(self.G - self.K)                     # 1 at order 2: slope stencils
+            W = ti.static(self.K + 1 + 2 * (self.G - self.K))  # states of m - o .. m + K + o
             S = ti.static(5)                                   # (h, H, u, X, c)
             depth = ti.static([k * (k - 1) // 2 for k in range(1, K + 2)])  # window row offsets
             # Taichi's CPU backend runs a range-for of only a few hundred iterations on one
@@ -341,15 +346,25 @@ class HybridSolver:
                 window = ti.Matrix.zero(self.real, depth[K], 6)    # window[depth[k-1] + j]: R_k(m-1-j)
                 chunk_speed = ti.cast(0.0, self.real)
                 chunk_min_h = ti.cast(np.inf, self.real)
-                states = ti.Matrix.zero(self.real, K + 1, S)      # states of m .. m + K
-                for j in ti.static(range(K + 1)):
-                    st = self._load(src_h, src_hu, in_place, start - K + j, start, end)
+                states = ti.Matrix.zero(self.real, W, S)
+                for j in ti.static(range(W)):
+                    st = self._load(src_h, src_hu, in_place, start - K - o + j, start, end)
                     for c in ti.static(range(S)):
                         states[j, c] = st[c]
+                slopes = ti.Matrix.zero(self.real, K + 1, 4)      # order 2: slopes of m .. m + K
+                if ti.static(self.order == 2):
+                    for j in ti.static(range(K + 1)):
+                        sl = self._slope_of(self._row(states, j), self._row(states, j + 1),
+                                            self._row(states, j + 2))
+                        for c in ti.static(range(4)):
+                            slopes[j, c] = sl[c]
                 for m in range(start - K, end):
-                    own = ti.Vector([states[0, c] for c in ti.static(range(S))])
+                    own = ti.Vector([states[o, c] for c in ti.static(range(S))])
+                    own_slope = ti.Vector([slopes[0, c] for c in ti.static(range(4))])
                     rights = [self._pair_of(m, m + k, k, own,
-                                            ti.Vector([states[k, c] for c in ti.static(range(S))]))
+                                            ti.Vector([states[o + k, c] for c in ti.static(range(S))]),
+                                            own_slope,
+                                            ti.Vector([slopes[k, c] for c in ti.static(range(4))]))
                               for k in ti.static(range(1, K + 1))]
                     if m >= start:
                         acc = ti.Vector.zero(self.real, 6)
@@ -372,13 +387,21 @@ class HybridSolver:
                                 window[depth[k - 1] + j, c] = window[depth[k - 1] + j - 1, c]
                         for c in ti.static(range(6)):
                             window[depth[k - 1], c] = rights[k - 1][c]
-                    for j in ti.static(range(K)):
+                    for j in ti.static(range(W - 1)):
                         for c in ti.static(range(S)):
                             states[j, c] = states[j + 1, c]
-                    if m + K + 1 < self.n + self.G:
-                        nxt = self._load(src_h, src_hu, in_place, m + K + 1, start, end)
+                    if m + K + o + 1 < self.n + self.G:
+                        nxt = self._load(src_h, src_hu, in_place, m + K + o + 1, start, end)
                         for c in ti.static(range(S)):
-                            states[K, c] = nxt[c]
+                            states[W - 1, c] = nxt[c]
+                    if ti.static(self.order == 2):
+                        for j in ti.static(range(K)):
+                            for c in ti.static(range(4)):
+                                slopes[j, c] = slopes[j + 1, c]
+                        sl = self._slope_of(self._row(states, K), self._row(states, K + 1),
+                                            self._row(states, K + 2))
+                        for c in ti.static(range(4)):
+                            slopes[K, c] = sl[c]
                 if ti.static(track_speed):
                     ti.atomic_max(self.lam[None], chunk_speed)     # one atomic per chunk
                 if ti.static(self.wet):
@@ -450,8 +473,6 @@ class HybridSolver:
         for s in ti.static(range(len(self.stage_weights))):
             src, dst, in_place, track = ti.static(self._stage_plan[s])
             self._fill_ghosts(src[0], src[1])
-            if ti.static(self.order == 2):
-                self._compute_slopes(src[0], src[1])
             if ti.static(in_place and self.n_chunks > 1):
                 self._save_halos(src[0], src[1])
             self._stage(src[0], src[1], dst[0], dst[1], self.stage_weights[s], track, in_place)
