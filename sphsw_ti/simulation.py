@@ -155,6 +155,7 @@ class Simulation:
         self.solver.t[None] = 0.0
         self.solver.steps[None] = 0
         self.solver.clipped_mass[None] = 0.0
+        self.solver.rejections[None] = 0
         self.initial_mass = self.mass()
 
     def set_state(self, h, hu):
@@ -238,6 +239,7 @@ class Simulation:
         chunk = 64
         while self.t < t_end and budget > 0:
             before, steps_before = self.t, int(solver.steps[None])
+            rejections_before = int(solver.rejections[None])
             attempts = int(min(chunk, budget))
             t0 = time.perf_counter()
             if self.loop == "serial":
@@ -251,7 +253,9 @@ class Simulation:
                 chunk = min(chunk * 2, 1 << 20)
             budget -= int(solver.steps[None]) - steps_before
             lam = float(solver.lam[None])
-            if not math.isfinite(lam) or self.t <= before:
+            # a round of only rejected attempts (each with a smaller dt) still makes progress
+            stalled = self.t <= before and int(solver.rejections[None]) == rejections_before
+            if not math.isfinite(lam) or stalled:
                 raise FloatingPointError(
                     f"the solution stopped being finite or advancing near t={self.t:.6g} "
                     f"(lambda_max={lam}); lower cfl or check the initial state")

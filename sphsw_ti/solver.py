@@ -82,6 +82,13 @@ class HybridSolver:
         self.fixed_dt = ti.field(ti.f64, ())
         self.steps = ti.field(ti.i64, ())
         self.clipped_mass = ti.field(ti.f64, ())  # sum of -h clipped to 0 (times dx = mass added)
+        # step rejection (_one_step): attempts thrown away, consecutive ones, next dt to try
+        self.rejections = ti.field(ti.i64, ())
+        self.retries = ti.field(ti.i32, ())
+        self.rejected = ti.field(ti.i32, ())
+        self.dt_retry = ti.field(ti.f64, ())
+        self.max_retries = ti.field(ti.i32, ())   # 0 turns rejection off (tests compare)
+        self.max_retries[None] = 16
 
         Z_all = np.empty(n_all)
         Z_all[self.G:self.G + self.n] = Z_internal
@@ -342,14 +349,28 @@ class HybridSolver:
 
     @ti.func
     def _one_step(self, t_end):
-        """One time step of at most ``t_end - t``; lands exactly on ``t_end``."""
+        """One attempt at a time step of at most ``t_end - t``; lands exactly on ``t_end``.
+
+        Step rejection (adaptive ``dt``, more than one stage): every stage of an SSP scheme is a
+        forward-Euler step with the full ``dt``, positive while ``dt * lambda * abs_sum <= 1``
+        for the wave speed ``lambda`` of *that stage's* input, but ``dt`` is chosen from the
+        speed at the start of the step, and an intermediate state can be much faster (a
+        particle wetted in the first stage). So each intermediate stage tracks its speed; if
+        the next stage would break the bound, the remaining stages run with ``dt = 0`` and the
+        last one writes the untouched initial state back (its source is reset to it), and the
+        next attempt uses ``dt = cfl / (lambda_stage * abs_sum)``. Runs where no stage breaks
+        the bound are the same bits as without rejection.
+        """
         remaining = t_end - self.t[None]
         dt = self.fixed_dt[None]
-        if dt <= 0.0:
-            lam = ti.max(ti.cast(self.lam[None], ti.f64), self.lam_floor)
+        adaptive = dt <= 0.0
+        lam = ti.max(ti.cast(self.lam[None], ti.f64), self.lam_floor)
+        if adaptive:
             dt = remaining
             if lam > 0.0:
                 dt = self.cfl[None] / (lam * self.abs_sum)
+            if self.dt_retry[None] > 0.0:
+                dt = ti.min(dt, self.dt_retry[None])
         finishing = dt >= remaining
         if finishing:
             dt = remaining
@@ -358,26 +379,54 @@ class HybridSolver:
         weights = ti.static(self.stage_weights)
         stages = ti.static(len(weights))
         bufs = ti.static(self.buffers)
+        can_reject = adaptive and self.retries[None] < self.max_retries[None]
         for s in ti.static(range(stages)):
             src = ti.static((self.h, self.hu) if s == 0 else bufs[(s - 1) % len(bufs)])
             dst = ti.static((self.h, self.hu) if (s == stages - 1 and stages > 1)
                             else bufs[s % len(bufs)])
+            if ti.static(stages > 1 and s == stages - 1):
+                self.lam[None] = 0.0          # the last stage tracks the new state's speed only
+                if self.rejected[None] != 0:
+                    self._restore(src[0], src[1])
             self._fill_ghosts(src[0], src[1])
             if ti.static(self.order == 2):
                 self._compute_slopes(src[0], src[1])
-            self._stage(src[0], src[1], dst[0], dst[1], weights[s], stages > 1 and s == stages - 1)
+            self._stage(src[0], src[1], dst[0], dst[1], weights[s], stages > 1)
+            if ti.static(s < stages - 1):
+                lam_s = ti.max(ti.cast(self.lam[None], ti.f64), lam)
+                if (can_reject and self.rejected[None] == 0
+                        and dt * lam_s * self.abs_sum > 1.0):
+                    self.rejected[None] = 1
+                    self.dt_retry[None] = self.cfl[None] / (lam_s * self.abs_sum)
+                    self.dt[None] = 0.0       # the remaining stages are no-ops
         if ti.static(stages == 1):
             self._copy_back(bufs[0][0], bufs[0][1])
-        if finishing:
-            self.t[None] = t_end
+        if self.rejected[None] != 0:
+            self.rejected[None] = 0
+            self.retries[None] += 1
+            self.rejections[None] += 1
+            self.dt[None] = self.dt_retry[None]
         else:
-            self.t[None] += dt
-        self.steps[None] += 1
+            self.retries[None] = 0
+            self.dt_retry[None] = 0.0
+            if finishing:
+                self.t[None] = t_end
+            else:
+                self.t[None] += dt
+            self.steps[None] += 1
+
+    @ti.func
+    def _restore(self, dst_h: ti.template(), dst_hu: ti.template()):
+        """``dst = (h, hu)``: the last stage of a rejected attempt then rewrites the initial state."""
+        for i in range(self.n):
+            dst_h[i] = self.h[i]
+            dst_hu[i] = self.hu[i]
 
     # ---------------------------------------------------------------- kernels
     @ti.kernel
     def advance_serial(self, t_end: ti.f64, max_steps: ti.i32) -> ti.i32:
-        """Up to ``max_steps`` steps towards ``t_end`` in one launch, every loop serial."""
+        """Up to ``max_steps`` step attempts (see _one_step) towards ``t_end`` in one launch,
+        every loop serial."""
         done = 0
         ti.loop_config(serialize=True)
         for _ in range(max_steps):
@@ -397,5 +446,7 @@ class HybridSolver:
     def refresh_speed(self):
         """Recompute ``lambda_max`` after the state was set from outside."""
         self.lam[None] = 0.0
+        self.dt_retry[None] = 0.0
+        self.retries[None] = 0
         for i in range(self.n):
             ti.atomic_max(self.lam[None], self._wave_speed(self.h[i], self.hu[i], self.Z[i]))

@@ -11,14 +11,10 @@ def ritter_on_topography(x):
     return 0.2 * np.exp(-((x - 35.0) / 3.0) ** 2) + 0.002 * x   # a bump and a gentle slope
 
 
-# Rusanov with SSP-RK3 clips h < 0 at the wet/dry front over topography for cfl >= 0.7
-# (measured mass drift 6e-8 at 0.7, 9e-7 at 0.9): its positive range is cfl <= 0.5.
 @pytest.mark.parametrize("order", [1, 2])
 @pytest.mark.parametrize("integrator", sorted(STAGE_WEIGHTS))
 @pytest.mark.parametrize("flux, cfl", [("hll", 0.9), ("rusanov", 0.9)])
 def test_mass_conserved_dam_break_onto_dry_bed(flux, cfl, integrator, order):
-    if flux == "rusanov" and integrator == "ssprk3" and order == 1:
-        cfl = 0.5
     for topography in (0.0, ritter_on_topography):
         sim = sphsw_ti.Simulation((0.0, 50.0), 400, topography=topography,
                                   h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall",
@@ -33,17 +29,31 @@ def test_mass_conserved_dam_break_onto_dry_bed(flux, cfl, integrator, order):
             assert np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"]))
 
 
-def test_clipped_mass_diagnostic_accounts_for_the_drift():
-    """Where h < 0 is clipped (Rusanov + SSP-RK3 past its positive range), the solver's
-    clipped-mass counter explains the whole mass drift."""
+@pytest.mark.parametrize("integrator, kappa", [("ssprk2", 3.0), ("ssprk3", 3.0), ("ssprk3", 2.0)])
+def test_step_rejection_keeps_every_stage_positive(integrator, kappa):
+    """dt comes from the wave speed at the start of a step; a particle wetted in the first
+    stage can be far faster, and the next stage's Euler step then breaks dt lambda sum_k c_k
+    <= 1. Without step rejection (max_retries = 0) Rusanov clips h < 0 at the dry front and
+    gains mass (measured 5e-7 to 3e-4 of m0); with it nothing is clipped and mass is conserved to
+    round-off. (The counter sums clips of every stage at weight 1, while a clip in an
+    intermediate stage reaches the step's result scaled by the later stages' weights, so the
+    counter matches the drift only where clipping happens in the last stage.)"""
     sim = sphsw_ti.Simulation((0.0, 50.0), 400, topography=ritter_on_topography,
                               h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall",
-                              flux="rusanov", integrator="ssprk3", cfl=0.9, order=1, kappa=3.0)
+                              flux="rusanov", integrator=integrator, cfl=0.9, order=1, kappa=kappa,
+                              shore_walls=True)
     m0 = sim.mass()
+    sim.solver.max_retries[None] = 0
     sim.run(15.0)
     added = sim.solver.clipped_mass[None] * sim.dx
-    assert added > 0.0
-    assert sim.mass() - m0 == pytest.approx(added, rel=1e-6)
+    assert added > 0.0 and sim.solver.rejections[None] == 0
+    assert sim.mass() - m0 > 1e-7 * m0
+    sim.solver.max_retries[None] = 16
+    sim.reset()
+    sim.run(15.0)
+    assert sim.solver.rejections[None] > 0
+    assert sim.solver.clipped_mass[None] == 0.0 and sim.state()["h"].min() >= 0.0
+    assert abs(sim.mass() - m0) <= 1e-13 * m0
 
 
 def clipping_explains_drift(sim, m0):
@@ -52,9 +62,11 @@ def clipping_explains_drift(sim, m0):
     return abs(sim.mass() - m0 - added) <= 1e-13 * m0
 
 
-def test_thacker_second_order_conserves_mass_exactly():
+@pytest.mark.parametrize("flux, integrator", [("hll", "ssprk2"), ("rusanov", "ssprk3")])
+def test_thacker_second_order_conserves_mass_exactly(flux, integrator):
+    # rusanov + ssprk3 drifted 1.8e-2 (all clipping) before step rejection
     case = sphsw_ti.cases.load(sphsw_ti.cases.find("thacker"))
-    case.solver.update(order=2, kappa=2.0, limiter="mc")
+    case.solver.update(order=2, kappa=2.0, limiter="mc", flux=flux, integrator=integrator)
     sim = case.simulation(200)
     m0 = sim.mass()
     sim.run(case.t_end)

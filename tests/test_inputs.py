@@ -100,3 +100,21 @@ def test_pairs_once_gives_the_same_bits_as_every_pair_twice(options):
         sim.run(0.5)
         runs.append(sim.state())
     assert np.array_equal(runs[0]["h"], runs[1]["h"]) and np.array_equal(runs[0]["hu"], runs[1]["hu"])
+
+
+def test_rejected_steps_give_the_same_bits_in_every_loop_and_pair_sweep():
+    """Step rejection (a stage faster than the step's dt allows, here at a dry front over a
+    slope with Rusanov and SSP-RK3) decides and redoes steps identically in the serial and the
+    parallel loop and with pairs evaluated once or twice."""
+    runs = []
+    for loop, pairs_once in (("serial", True), ("parallel", True), ("serial", False)):
+        sim = sphsw_ti.Simulation((0.0, 50.0), 200, topography=lambda x: 0.002 * x,
+                                  h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall",
+                                  flux="rusanov", integrator="ssprk3", order=1, kappa=3.0,
+                                  loop=loop, pairs_once=pairs_once)
+        sim.run(3.0)
+        runs.append((sim.state(), int(sim.solver.rejections[None])))
+    assert runs[0][1] > 0
+    for st, rejections in runs[1:]:
+        assert rejections == runs[0][1] and st["steps"] == runs[0][0]["steps"]
+        assert np.array_equal(st["h"], runs[0][0]["h"]) and np.array_equal(st["hu"], runs[0][0]["hu"])
