@@ -74,9 +74,11 @@ class Simulation:
     a MUSCL reconstruction of ``(H, u, X)`` along each pair with ``limiter`` ``"mc"`` or
     ``"minmod"``; with ``kappa=2`` (default) it measured the lowest error for the cost. ``cfl``
     is the fraction of each order's positivity bound: MUSCL's is half the first-order step.
-    ``shore_walls=True`` makes a pair whose dry member stands above the wet member's free
-    surface a wall for both: the lake at rest with emerged topography is then exact (tested at
-    ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default). ``specialize=False`` keeps the
+    ``shore_walls=True`` (default) makes a pair whose dry member stands at or above the wet
+    member's free surface a wall for both, so the lake at rest with emerged topography is kept
+    to round-off; ``False`` is the poster's scheme at shorelines. With adaptive ``dt`` a step
+    whose intermediate stage breaks the positivity bound is redone with a smaller ``dt``
+    (``solver.rejections`` counts them); a fixed ``dt`` is used as given. ``specialize=False`` keeps the
     general code path where a scene would let it be compiled away (flat topography), for
     checking that both give the same numbers; ``pairs_once=False`` evaluates every pair from both
     of its particles instead of once (same numbers, twice the flux work).
@@ -85,7 +87,7 @@ class Simulation:
     def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
                  bc="wall", flux="hll", kernel="bell", kappa=2.0, cfl=0.9,
                  integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto",
-                 specialize=True, order=2, limiter="mc", shore_walls=False, pairs_once=True):
+                 specialize=True, order=2, limiter="mc", shore_walls=True, pairs_once=True):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         try:
             a, b = domain

@@ -29,7 +29,7 @@ class HybridSolver:
     """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
 
     def __init__(self, *, n, Z_internal, gradient, flux, integrator, bc, g, dtype,
-                 h_scale, specialize=True, order=1, limiter="minmod", shore_walls=False,
+                 h_scale, specialize=True, order=1, limiter="minmod", shore_walls=True,
                  pairs_once=True):
         self.n = int(n)
         self.K = gradient.reach
@@ -151,8 +151,9 @@ class HybridSolver:
         pairs whose slope stencils touch a (nearly) dry particle stay first order, which keeps
         ``h >= 0`` at moving shorelines.
         Dry banks (``shore_walls``): a pair whose dry member stands at or above the wet member's
-        free surface is a wall for both (the dry state is replaced by the mirror image of the wet one), so the
-        pair moves no mass and the lake at rest holds at a shoreline.
+        free surface is a bank for both: ``F^H = 0``, ``F^Hu = g H_w^2 / 2`` and ``X``, ``H`` of
+        the wet member ``w`` (its hydrostatic pressure, no reflection), so the pair moves no mass
+        and the lake at rest holds at a shoreline (docs/scheme_notes.md §2).
         """
         return self._pair_of(L, R, k, self._state(hb, hub, L), self._state(hb, hub, R))
 
@@ -171,10 +172,10 @@ class HybridSolver:
         wall = 0
         if ti.static(self.shore_walls and not self.flat):
             if h_R <= 0.0 and h_L > 0.0 and self.Z[R] >= H_L:
-                H_R, u_R, X_R = H_L, -u_L, X_L
+                H_R, X_R = H_L, X_L
                 wall = 1
             elif h_L <= 0.0 and h_R > 0.0 and self.Z[L] >= H_R:
-                H_L, u_L, X_L = H_R, -u_R, X_R
+                H_L, X_L = H_R, X_R
                 wall = 1
         if ti.static(self.order == 2):
             if wall == 0 and self.near_shore[L] == 0 and self.near_shore[R] == 0:
@@ -187,6 +188,10 @@ class HybridSolver:
                     X_L, X_R = (limiters.between(X_L + half * self.slope_X[L], X_L, X_R),
                                 limiters.between(X_R - half * self.slope_X[R], X_L, X_R))
         F_H, F_q = self.flux(H_L, u_L, H_R, u_R, g)
+        if ti.static(self.shore_walls and not self.flat):
+            if wall == 1:               # the bank: no mass, the wet side's hydrostatic pressure
+                F_H = 0.0
+                F_q = 0.5 * g * H_L * H_L
         out = ti.Vector([F_H, F_q, 0.0, 0.0, 0.0, 0.0], dt=self.real)
         if ti.static(not self.flat):
             X, H = X_L, H_L

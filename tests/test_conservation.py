@@ -29,25 +29,25 @@ def test_mass_conserved_dam_break_onto_dry_bed(flux, cfl, integrator, order):
             assert np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"]))
 
 
-@pytest.mark.parametrize("integrator, kappa", [("ssprk2", 3.0), ("ssprk3", 3.0), ("ssprk3", 2.0)])
-def test_step_rejection_keeps_every_stage_positive(integrator, kappa):
+@pytest.mark.parametrize("kappa, shore_walls", [(3.0, True), (2.0, True), (3.0, False)])
+def test_step_rejection_keeps_every_stage_positive(kappa, shore_walls):
     """dt comes from the wave speed at the start of a step; a particle wetted in the first
     stage can be far faster, and the next stage's Euler step then breaks dt lambda sum_k c_k
     <= 1. Without step rejection (max_retries = 0) Rusanov clips h < 0 at the dry front and
-    gains mass (measured 5e-7 to 3e-4 of m0); with it nothing is clipped and mass is conserved to
+    gains mass (measured 2e-7 to 9e-7 of m0 with SSP-RK3); with it nothing is clipped and mass is conserved to
     round-off. (The counter sums clips of every stage at weight 1, while a clip in an
     intermediate stage reaches the step's result scaled by the later stages' weights, so the
     counter matches the drift only where clipping happens in the last stage.)"""
     sim = sphsw_ti.Simulation((0.0, 50.0), 400, topography=ritter_on_topography,
                               h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall",
-                              flux="rusanov", integrator=integrator, cfl=0.9, order=1, kappa=kappa,
-                              shore_walls=True)
+                              flux="rusanov", integrator="ssprk3", cfl=0.9, order=1, kappa=kappa,
+                              shore_walls=shore_walls)
     m0 = sim.mass()
     sim.solver.max_retries[None] = 0
     sim.run(15.0)
     added = sim.solver.clipped_mass[None] * sim.dx
     assert added > 0.0 and sim.solver.rejections[None] == 0
-    assert sim.mass() - m0 > 1e-7 * m0
+    assert sim.mass() - m0 > 1e-8 * m0
     sim.solver.max_retries[None] = 16
     sim.reset()
     sim.run(15.0)

@@ -61,11 +61,12 @@ def emerged_bump(x):
 
 
 @pytest.mark.parametrize("order", [1, 2])
-@pytest.mark.parametrize("kappa", [2.0])
+@pytest.mark.parametrize("kappa", [2.0, 3.0])
 def test_lake_at_rest_with_emerged_bump_and_bowl(order, kappa):
-    """Shorelines: dry particles above the free surface; pairs with them act as walls.
-    (With kappa = 3 the residual grows from round-off to 2e-10 by t = 20 at a thin shoreline
-    particle: the wall pair at offset 2 mirrors the wet particle itself, not its image.)"""
+    """Shorelines: dry particles above the free surface; pairs with them are banks (no mass,
+    the wet member's hydrostatic pressure). With mirror walls instead (the reflected state
+    (H, -u)) the first-order scheme at kappa = 3 grew round-off at a thin shoreline particle
+    (h = 1.3e-3) from 5e-16 at t = 5 to 3e-11 at t = 20 and 6e-4 at t = 40."""
     x = (np.arange(200) + 0.5) * 0.05
     for Z, H in ((emerged_bump(x), 0.5), (0.4 * (x - 5.0) ** 2 / 6.0 - 0.3, 0.2)):
         h = np.maximum(H - Z, 0.0)

@@ -43,9 +43,8 @@ def test_lake_at_rest_wet_fast():
     assert r["surface_dev"] <= 1e-10 and r["hu_max"] <= 1e-10 and r["mass_drift"] <= 1e-10
 
 
-@pytest.mark.xfail(strict=True, reason="lake at rest with emerged (dry) islands is not kept: "
-                   "measured |H - H0| 4.8e-3, |hu| 3.6e-3 after 2e4 steps (ssprk2, bell, n=100)")
 def test_lake_at_rest_emerged_fast():
+    # without shore walls (the default before): |H - H0| 4.8e-3, |hu| 3.6e-3 after 2e4 steps
     r = stress.lake_at_rest(20_000, emerged=True)
     assert r["dry_particles"] > 0
     assert r["surface_dev"] <= 1e-10 and r["hu_max"] <= 1e-10 and r["mass_drift"] <= 1e-10
