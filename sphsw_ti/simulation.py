@@ -94,9 +94,12 @@ class Simulation:
     a MUSCL reconstruction of ``(H, u, X)`` along each pair with ``limiter`` ``"mc"`` or
     ``"minmod"``; with ``kappa=2`` (default) it measured the lowest error for the cost. ``cfl``
     is the fraction of each order's positivity bound: MUSCL's is half the first-order step.
-    ``shore_walls=True`` makes a pair whose dry member stands above the wet member's free
-    surface a wall for both: the lake at rest with emerged topography is then exact (tested at
-    ``kappa=2``), but with Rusanov + SSP-RK2 at dry fronts it clips ``h < 0`` (off by default).
+    ``shore_walls=True`` (default) makes a pair whose dry member stands at or above the wet
+    member's free surface a bank for both (no mass flux, the wet member's hydrostatic
+    pressure), so the lake at rest with emerged topography is kept to round-off; ``False`` is
+    the poster's scheme at shorelines. With adaptive ``dt`` a step whose intermediate stage
+    breaks the positivity bound is redone with a smaller ``dt`` (``solver.rejections`` counts
+    them); a fixed ``dt`` is used as given.
     ``specialize`` compiles away what the scene does not need, each giving the same numbers as
     the general path: ``"flat"`` (constant topography: no source), ``"wet"`` (every particle
     holds at least ``WET_FRACTION`` of the deepest: no wet/dry branches; if one still dries,
@@ -109,7 +112,7 @@ class Simulation:
     def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
                  bc="wall", flux="hll", kernel="bell", kappa=2.0, cfl=0.9,
                  integrator="ssprk2", arch="cpu", dtype="f64", g=9.81, dt=None, loop="auto",
-                 specialize=True, order=2, limiter="mc", shore_walls=False, pairs_once=True):
+                 specialize=True, order=2, limiter="mc", shore_walls=True, pairs_once=True):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         try:
             a, b = domain
@@ -184,7 +187,8 @@ class Simulation:
                                    fields=None if old is None else (old.h, old.hu, old.Z),
                                    **self._solver_args)
         if old is not None:
-            for name in ("t", "dt", "lam", "cfl", "fixed_dt", "steps", "clipped_mass"):
+            for name in ("t", "dt", "lam", "cfl", "fixed_dt", "steps", "clipped_mass",
+                         "rejections", "retries", "dt_retry", "max_retries"):
                 getattr(self.solver, name)[None] = getattr(old, name)[None]
 
     @property
@@ -208,6 +212,7 @@ class Simulation:
         self.solver.t[None] = 0.0
         self.solver.steps[None] = 0
         self.solver.clipped_mass[None] = 0.0
+        self.solver.rejections[None] = 0
         self.initial_mass = self.mass()
 
     def set_state(self, h, hu):
@@ -290,10 +295,12 @@ class Simulation:
         solver, start = self.solver, time.perf_counter()
         if solver.wet:      # to redo this call on the general path if a particle dries
             saved = (self.solver.h.to_numpy(), self.solver.hu.to_numpy(),
-                     {k: getattr(solver, k)[None] for k in ("t", "dt", "lam", "steps", "clipped_mass")})
+                     {k: getattr(solver, k)[None] for k in ("t", "dt", "lam", "steps", "clipped_mass",
+                                                    "rejections", "retries", "dt_retry")})
         chunk = 64
         while self.t < t_end and budget > 0:
             before, steps_before = self.t, int(solver.steps[None])
+            rejections_before = int(solver.rejections[None])
             attempts = int(min(chunk, budget))
             t0 = time.perf_counter()
             if self.loop == "serial":
@@ -317,7 +324,9 @@ class Simulation:
             if solver.fixed_step:
                 solver.refresh_speed()      # no reduction each step: once a round for the check
             lam = float(solver.lam[None])
-            if not (math.isfinite(lam) and math.isfinite(solver.total_depth())) or self.t <= before:
+            # a round of only rejected attempts (each with a smaller dt) still makes progress
+            stalled = self.t <= before and int(solver.rejections[None]) == rejections_before
+            if not (math.isfinite(lam) and math.isfinite(solver.total_depth())) or stalled:
                 raise FloatingPointError(
                     f"the solution stopped being finite or advancing near t={self.t:.6g} "
                     f"(lambda_max={lam}); lower cfl or check the initial state")

@@ -35,7 +35,7 @@ class HybridSolver:
 
     def __init__(self, *, n, Z_internal, gradient, flux, integrator, bc, g, dtype,
                  h_scale, flat=False, wet=False, fixed_dt=False, order=1, limiter="minmod",
-                 shore_walls=False, pairs_once=True, fields=None):
+                 shore_walls=True, pairs_once=True, fields=None):
         self.n = int(n)
         self.K = gradient.reach
         self.order = int(order)
@@ -94,8 +94,9 @@ class HybridSolver:
         for s in range(stages):
             src = state if s == 0 else bufs[(s - 1) % len(bufs)]
             dst = bufs[0] if self.copy_back else (state if s == stages - 1 else bufs[s % len(bufs)])
+            # every stage tracks its speed: the last for the next dt, the others for rejection
             self._stage_plan.append((src, dst, dst is src,
-                                     s == stages - 1 and not self.copy_back and not self.fixed_step))
+                                     not self.copy_back and not self.fixed_step))
         self.t = ti.field(ti.f64, ())
         self.dt = ti.field(ti.f64, ())
         self.lam = ti.field(real, ())
@@ -103,6 +104,13 @@ class HybridSolver:
         self.fixed_dt = ti.field(ti.f64, ())
         self.steps = ti.field(ti.i64, ())
         self.clipped_mass = ti.field(ti.f64, ())  # sum of -h clipped to 0 (times dx = mass added)
+        # step rejection (_one_step): attempts thrown away, consecutive ones, next dt to try
+        self.rejections = ti.field(ti.i64, ())
+        self.retries = ti.field(ti.i32, ())
+        self.rejected = ti.field(ti.i32, ())
+        self.dt_retry = ti.field(ti.f64, ())
+        self.max_retries = ti.field(ti.i32, ())   # 0 turns rejection off (tests compare)
+        self.max_retries[None] = 16
 
         Z_all = np.empty(n_all)
         Z_all[self.G:self.G + self.n] = Z_internal
@@ -184,8 +192,9 @@ class HybridSolver:
         pairs whose slope stencils touch a (nearly) dry particle stay first order, which keeps
         ``h >= 0`` at moving shorelines.
         Dry banks (``shore_walls``): a pair whose dry member stands at or above the wet member's
-        free surface is a wall for both (the dry state is replaced by the mirror image of the wet one), so the
-        pair moves no mass and the lake at rest holds at a shoreline.
+        free surface is a bank for both: ``F^H = 0``, ``F^Hu = g H_w^2 / 2`` and ``X``, ``H`` of
+        the wet member ``w`` (its hydrostatic pressure, no reflection), so the pair moves no mass
+        and the lake at rest holds at a shoreline (docs/scheme_notes.md §2).
         """
         return self._pair_of(L, R, k, self._state(hb, hub, L), self._state(hb, hub, R),
                              self._slope(hb, hub, L), self._slope(hb, hub, R))
@@ -205,10 +214,10 @@ class HybridSolver:
         wall = 0
         if ti.static(self.shore_walls and not self.flat and not self.wet):
             if h_R <= 0.0 and h_L > 0.0 and self.Z[R] >= H_L:
-                H_R, u_R, X_R, c_R = H_L, -u_L, X_L, c_L
+                H_R, X_R, c_R = H_L, X_L, c_L
                 wall = 1
             elif h_L <= 0.0 and h_R > 0.0 and self.Z[L] >= H_R:
-                H_L, u_L, X_L, c_L = H_R, -u_R, X_R, c_R
+                H_L, X_L, c_L = H_R, X_R, c_R
                 wall = 1
         if ti.static(self.order == 2):
             smooth = wall == 0
@@ -226,6 +235,10 @@ class HybridSolver:
                 c_L = ti.sqrt(g * H_L)
                 c_R = ti.sqrt(g * H_R)
         F_H, F_q = self.flux(H_L, u_L, c_L, H_R, u_R, c_R, g)
+        if ti.static(self.shore_walls and not self.flat and not self.wet):
+            if wall == 1:               # the bank: no mass, the wet side's hydrostatic pressure
+                F_H = 0.0
+                F_q = 0.5 * g * H_L * H_L
         out = ti.Vector([F_H, F_q, 0.0, 0.0, 0.0, 0.0], dt=self.real)
         if ti.static(not self.flat):
             X, H = X_L, H_L
@@ -455,39 +468,82 @@ class HybridSolver:
 
     @ti.func
     def _one_step(self, t_end):
-        """One time step of at most ``t_end - t``; lands exactly on ``t_end``."""
+        """One attempt at a time step of at most ``t_end - t``; lands exactly on ``t_end``.
+
+        Step rejection (adaptive ``dt``, more than one stage): every stage of an SSP scheme is a
+        forward-Euler step with the full ``dt``, positive while ``dt * lambda * abs_sum <= 1``
+        for the wave speed ``lambda`` of *that stage's* input, but ``dt`` is chosen from the
+        speed at the start of the step, and an intermediate state can be much faster (a
+        particle wetted in the first stage). So each intermediate stage tracks its speed; if
+        the next stage would break the bound, the remaining stages run with ``dt = 0`` and the
+        last one writes the untouched initial state back (its source is reset to it), and the
+        next attempt uses ``dt = cfl / (lambda_stage * abs_sum)``. Runs where no stage breaks
+        the bound are the same bits as without rejection.
+        """
         remaining = t_end - self.t[None]
         dt = self.fixed_dt[None]
+        adaptive = dt <= 0.0
+        lam = ti.max(ti.cast(self.lam[None], ti.f64), self.lam_floor)
         if ti.static(not self.fixed_step):
-            if dt <= 0.0:
-                lam = ti.max(ti.cast(self.lam[None], ti.f64), self.lam_floor)
+            if adaptive:
                 dt = remaining
                 if lam > 0.0:
                     dt = self.cfl[None] / (lam * self.abs_sum)
+                if self.dt_retry[None] > 0.0:
+                    dt = ti.min(dt, self.dt_retry[None])
         finishing = dt >= remaining
         if finishing:
             dt = remaining
         self.dt[None] = dt
         if ti.static(not self.fixed_step):
             self.lam[None] = 0.0
-        for s in ti.static(range(len(self.stage_weights))):
+        stages = ti.static(len(self.stage_weights))
+        can_reject = adaptive and self.retries[None] < self.max_retries[None]
+        for s in ti.static(range(stages)):
             src, dst, in_place, track = ti.static(self._stage_plan[s])
+            if ti.static(stages > 1 and s == stages - 1 and not self.fixed_step):
+                self.lam[None] = 0.0          # the last stage tracks the new state's speed only
+                if self.rejected[None] != 0:
+                    self._restore(src[0], src[1])
             self._fill_ghosts(src[0], src[1])
             if ti.static(in_place and self.n_chunks > 1):
                 self._save_halos(src[0], src[1])
             self._stage(src[0], src[1], dst[0], dst[1], self.stage_weights[s], track, in_place)
+            if ti.static(s < stages - 1 and not self.fixed_step):
+                lam_s = ti.max(ti.cast(self.lam[None], ti.f64), lam)
+                if (can_reject and self.rejected[None] == 0
+                        and dt * lam_s * self.abs_sum > 1.0):
+                    self.rejected[None] = 1
+                    self.dt_retry[None] = self.cfl[None] / (lam_s * self.abs_sum)
+                    self.dt[None] = 0.0       # the remaining stages are no-ops
         if ti.static(self.copy_back):
             self._copy_back(self.buffers[0][0], self.buffers[0][1])
-        if finishing:
-            self.t[None] = t_end
+        if self.rejected[None] != 0:
+            self.rejected[None] = 0
+            self.retries[None] += 1
+            self.rejections[None] += 1
+            self.dt[None] = self.dt_retry[None]
         else:
-            self.t[None] += dt
-        self.steps[None] += 1
+            self.retries[None] = 0
+            self.dt_retry[None] = 0.0
+            if finishing:
+                self.t[None] = t_end
+            else:
+                self.t[None] += dt
+            self.steps[None] += 1
+
+    @ti.func
+    def _restore(self, dst_h: ti.template(), dst_hu: ti.template()):
+        """``dst = (h, hu)``: the last stage of a rejected attempt then rewrites the initial state."""
+        for i in range(self.n):
+            dst_h[i] = self.h[i]
+            dst_hu[i] = self.hu[i]
 
     # ---------------------------------------------------------------- kernels
     @ti.kernel
     def advance_serial(self, t_end: ti.f64, max_steps: ti.i32) -> ti.i32:
-        """Up to ``max_steps`` steps towards ``t_end`` in one launch, every loop serial."""
+        """Up to ``max_steps`` step attempts (see _one_step) towards ``t_end`` in one launch,
+        every loop serial."""
         done = 0
         ti.loop_config(serialize=True)
         for _ in range(max_steps):
@@ -507,6 +563,8 @@ class HybridSolver:
     def refresh_speed(self):
         """Recompute ``lambda_max`` after the state was set from outside."""
         self.lam[None] = 0.0
+        self.dt_retry[None] = 0.0
+        self.retries[None] = 0
         for i in range(self.n):
             ti.atomic_max(self.lam[None], self._wave_speed(self.h[i], self.hu[i], self.Z[i]))
 

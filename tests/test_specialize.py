@@ -16,8 +16,8 @@ def wet_dam(x):
 SCENES = {   # name: (keyword arguments, specialization the scene allows)
     "flat": (dict(topography=0.0, h0=lambda x: np.where(x < 4.0, 1.5, 0.0)), "flat"),
     "wet": (dict(topography=bump, h0=wet_dam), "wet"),
-    "fixed_dt": (dict(topography=bump, h0=lambda x: np.where(x < 4.0, 1.5, 0.0), dt=2e-3),
-                 "fixed_dt"),
+    # wet: a fixed dt cannot follow a wetting front (a newly wet particle may move fast)
+    "fixed_dt": (dict(topography=bump, h0=wet_dam, dt=2e-3), "fixed_dt"),
 }
 
 
