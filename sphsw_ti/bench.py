@@ -123,8 +123,13 @@ def field_bytes(obj) -> int:
     def size(f):
         return int(np.prod(f.shape or (1,))) * np.dtype(to_numpy_type(f.dtype)).itemsize
 
+    seen = set()
+
     def walk(v):
         if isinstance(v, Field):
+            if id(v) in seen:          # a field listed twice (e.g. in a stage plan) counts once
+                return 0
+            seen.add(id(v))
             return size(v)
         if isinstance(v, (list, tuple)):
             return sum(walk(u) for u in v)
@@ -370,7 +375,7 @@ def throughput_simulation(n, dtype, loop, arch="cpu", scheme="poster", **options
                       loop=loop, arch=arch, **THROUGHPUT_SCHEMES[scheme], **options)
 
 
-def _throughput_steps(n, target_s=1.0, est_rate=5e6):
+def _throughput_steps(n, target_s=1.0, est_rate=3e7):
     return int(max(5, min(20_000, target_s * est_rate / n)))
 
 
@@ -383,9 +388,11 @@ def throughput_point(n, dtype, loop, *, arch="cpu", scheme="poster"):
         holder["sim"] = sim
         return sim
 
-    def run(sim):
+    def run(sim):              # the steps only: reset() (a host round trip at large n) is not timed
         sim.reset()
+        t0 = time.perf_counter()
         sim.run(1e9, max_steps=steps)
+        return time.perf_counter() - t0
     res = measure(build, run, lambda sim: {"steps": steps}, repeats=3)
     res["particle_steps_per_s"] = n * steps / res["warm_s"]
     res["mem"] = field_bytes(holder["sim"].solver)
