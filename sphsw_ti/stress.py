@@ -24,7 +24,10 @@ import numpy as np
 from . import boundary
 from .simulation import Simulation
 
-MASS_TOL = 1e-12          # relative: what mass may change beyond the clipped mass
+MASS_TOL = 1e-12          # relative: what mass may change beyond the clipped mass (f64)
+# f32 round-off: each step's sum of increments carries ~eps32 = 6e-8 relative; the f32 thin
+# films measured 3e-8 and 2e-7 over 2 time units
+MASS_TOL_F32 = 1e-5
 INTEGRATORS = ("euler", "ssprk2", "ssprk3")
 CFLS = tuple(round(0.1 * k, 2) for k in range(1, 11))
 
@@ -39,8 +42,10 @@ def _order_kw(order):
 
 
 # ----------------------------------------------------------------------------- checks
-def check(sim, m0, *, h_bound=math.inf, mass_tol=MASS_TOL):
+def check(sim, m0, *, h_bound=math.inf, mass_tol=None):
     """The measured properties of ``sim`` now, against its mass ``m0`` at the start."""
+    if mass_tol is None:
+        mass_tol = MASS_TOL_F32 if sim.options["dtype"] == "f32" else MASS_TOL
     st = sim.state()
     finite = bool(np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"])))
     added = float(sim.solver.clipped_mass[None]) * sim.dx
@@ -335,7 +340,7 @@ def _why(r) -> str:
     parts = []
     if r.get("h_min", 0) < 0:
         parts.append(f"h_min={r['h_min']:.3g}")
-    if r.get("unexplained_drift", 0) > MASS_TOL:
+    if r.get("unexplained_drift", 0) > (MASS_TOL_F32 if r.get("dtype") == "f32" else MASS_TOL):
         parts.append(f"unexplained mass drift {r['unexplained_drift']:.3g}")
     if "u_max" in r and r["u_max"] > r["u_bound"]:
         parts.append(f"|u| {r['u_max']:.3g} > {r['u_bound']:.3g}")
