@@ -32,4 +32,14 @@ def between(value, p, q):
     return ti.min(ti.max(value, ti.min(p, q)), ti.max(p, q))
 
 
-LIMITERS = {"minmod": minmod, "mc": mc}
+@ti.func
+def van_albada(a, b):
+    """Van Albada (1982): ``a b (a + b) / (a^2 + b^2)`` where ``a b > 0``, else ``0``; a smooth
+    function of ``(a, b)`` inside the monotone region, unlike minmod and MC."""
+    out = a * 0.0
+    if a * b > 0.0:
+        out = a * b * (a + b) / (a * a + b * b)
+    return out
+
+
+LIMITERS = {"minmod": minmod, "mc": mc, "van_albada": van_albada}

@@ -91,8 +91,8 @@ class Simulation:
     time loop: ``"serial"`` (many steps per kernel launch), ``"parallel"`` (a launch a step,
     parallel loops) or ``"auto"``; both give the same numbers. ``order=1`` is the poster's
     scheme (with ``kappa=3``, ``integrator="euler"`` its prototype); ``order=2`` (default) adds
-    a MUSCL reconstruction of ``(H, u, X)`` along each pair with ``limiter`` ``"mc"`` or
-    ``"minmod"``; with ``kappa=2`` (default) it measured the lowest error for the cost. ``cfl``
+    a MUSCL reconstruction of ``(H, u, X)`` along each pair with ``limiter`` ``"mc"``,
+    ``"minmod"`` or ``"van_albada"`` (smooth: use it to run a flow to steady state); with ``kappa=2`` (default) it measured the lowest error for the cost. ``cfl``
     is the fraction of each order's positivity bound: MUSCL's is half the first-order step.
     ``shore_walls=True`` (default) makes a pair whose dry member stands at or above the wet
     member's free surface a bank for both (no mass flux, the wet member's hydrostatic

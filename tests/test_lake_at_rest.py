@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import sphsw_ti
+from sphsw_ti.limiters import LIMITERS
 from sphsw_ti.smoothing import KERNELS
 
 H0 = 2.0
@@ -81,3 +82,18 @@ def test_lake_at_rest_with_emerged_bump_and_bowl(order, kappa):
         assert np.max(np.abs(st["h"] + st["Z"] - H)[wet]) <= 1e-12
         assert np.max(np.abs(st["hu"])) <= 1e-12
         assert abs(sim.mass() - m0) <= 1e-13 * m0
+
+
+@pytest.mark.parametrize("limiter", sorted(LIMITERS))
+def test_every_limiter_keeps_the_lake_at_rest_and_the_mass(limiter):
+    n = 120
+    Z = rough_topography(5, n)
+    sim = sphsw_ti.Simulation((0.0, 6.0), n, topography=Z, h0=H0 - Z, bc="wall", limiter=limiter)
+    sim.run(20.0)
+    st = sim.state()
+    assert np.max(np.abs(st["h"] + st["Z"] - H0)) <= 1e-12
+    assert np.max(np.abs(st["hu"])) <= 1e-12
+    dam = sphsw_ti.Simulation((0.0, 6.0), n, topography=lambda x: 0.3 * np.sin(2.0 * x) + 0.1 * x,
+                              h0=lambda x: np.where(x < 2.0, 1.5, 0.0), bc="wall", limiter=limiter)
+    dam.run(3.0)
+    assert dam.mass_drift() <= 1e-13 and dam.state()["h"].min() >= 0.0
