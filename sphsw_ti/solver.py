@@ -33,6 +33,10 @@ from .integrators import STAGE_WEIGHTS
 class HybridSolver:
     """Fields and kernels for one scene. Scene options are compile-time (``ti.static``)."""
 
+    # the scalar fields that carry a run's progress, and the run's settings
+    RUN_STATE = ("t", "dt", "lam", "steps", "clipped_mass", "rejections", "retries", "dt_retry")
+    SETTINGS = ("cfl", "fixed_dt", "max_retries")
+
     def __init__(self, *, n, Z_internal, gradient, flux, integrator, bc, g, dtype,
                  h_scale, flat=False, wet=False, fixed_dt=False, order=1, limiter="minmod",
                  shore_walls=True, pairs_once=True, fields=None):
@@ -62,6 +66,7 @@ class HybridSolver:
         self.flat = bool(flat)              # Z == 0 (the caller checked): no source, X == 1
         self.wet = bool(wet)                # no dry particle can occur (guarded by ``dried``)
         self.fixed_step = bool(fixed_dt)    # dt = fixed_dt: no wave-speed reduction
+        self.banks = self.shore_walls and not self.flat and not self.wet   # shorelines can occur
         self.shore_depth = 1e-6 * h_scale
         # Upper bound of the inflow ghosts' wave speed at the critical depth h_c = (q^2/g)^(1/3),
         # |u| + sqrt(g (h_c + Z)) <= 2 (g |q|)^(1/3) + sqrt(g Z): the step stays bounded when the
@@ -212,7 +217,7 @@ class HybridSolver:
         h_L, H_L, u_L, X_L, c_L = state_L[0], state_L[1], state_L[2], state_L[3], state_L[4]
         h_R, H_R, u_R, X_R, c_R = state_R[0], state_R[1], state_R[2], state_R[3], state_R[4]
         wall = 0
-        if ti.static(self.shore_walls and not self.flat and not self.wet):
+        if ti.static(self.banks):
             if h_R <= 0.0 and h_L > 0.0 and self.Z[R] >= H_L:
                 H_R, X_R, c_R = H_L, X_L, c_L
                 wall = 1
@@ -235,7 +240,7 @@ class HybridSolver:
                 c_L = ti.sqrt(g * H_L)
                 c_R = ti.sqrt(g * H_R)
         F_H, F_q = self.flux(H_L, u_L, c_L, H_R, u_R, c_R, g)
-        if ti.static(self.shore_walls and not self.flat and not self.wet):
+        if ti.static(self.banks):
             if wall == 1:               # the bank: no mass, the wet side's hydrostatic pressure
                 F_H = 0.0
                 F_q = 0.5 * g * H_L * H_L
@@ -372,12 +377,10 @@ class HybridSolver:
                         for c in ti.static(range(4)):
                             slopes[j, c] = sl[c]
                 for m in range(start - K, end):
-                    own = ti.Vector([states[o, c] for c in ti.static(range(S))])
-                    own_slope = ti.Vector([slopes[0, c] for c in ti.static(range(4))])
-                    rights = [self._pair_of(m, m + k, k, own,
-                                            ti.Vector([states[o + k, c] for c in ti.static(range(S))]),
-                                            own_slope,
-                                            ti.Vector([slopes[k, c] for c in ti.static(range(4))]))
+                    own = self._row(states, o)
+                    own_slope = self._row(slopes, 0)
+                    rights = [self._pair_of(m, m + k, k, own, self._row(states, o + k),
+                                            own_slope, self._row(slopes, k))
                               for k in ti.static(range(1, K + 1))]
                     if m >= start:
                         acc = ti.Vector.zero(self.real, 6)
@@ -385,7 +388,7 @@ class HybridSolver:
                         x_hi = ti.cast(-1.0, self.real)
                         for k in ti.static(range(1, K + 1)):
                             row = ti.static(depth[k - 1] + k - 1)
-                            left = ti.Vector([window[row, c] for c in ti.static(range(6))])
+                            left = self._row(window, row)
                             acc += self.real(self.coeffs[k - 1]) * (rights[k - 1] - left)
                             x_lo = ti.min(x_lo, rights[k - 1][5], left[5])
                             x_hi = ti.max(x_hi, rights[k - 1][5], left[5])
