@@ -187,8 +187,7 @@ class Simulation:
                                    fields=None if old is None else (old.h, old.hu, old.Z),
                                    **self._solver_args)
         if old is not None:
-            for name in ("t", "dt", "lam", "cfl", "fixed_dt", "steps", "clipped_mass",
-                         "rejections", "retries", "dt_retry", "max_retries"):
+            for name in old.RUN_STATE + old.SETTINGS:
                 getattr(self.solver, name)[None] = getattr(old, name)[None]
 
     @property
@@ -198,10 +197,12 @@ class Simulation:
         return [name for name, on in (("flat", sv.flat), ("wet", sv.wet),
                                       ("fixed_dt", sv.fixed_step)) if on]
 
-    def state_modified(self):
+    def state_modified(self, h=None):
         """Call after writing the solver's ``h``/``hu`` fields directly (as the viewer does):
-        refreshes the wave speed and leaves the wet-only path if a particle became (nearly) dry."""
-        if self.solver.wet and float(self._interior(self.solver.h).min()) <= self.solver.shore_depth:
+        refreshes the wave speed and leaves the wet-only path if a particle became (nearly) dry.
+        ``h``: the interior depths just written, if the caller has them (saves a read-back)."""
+        if self.solver.wet and float((self._interior(self.solver.h) if h is None else h).min()) \
+                <= self.solver.shore_depth:
             self._build_solver(flat=self.solver.flat, wet=False)
         self.solver.refresh_speed()
 
@@ -225,7 +226,7 @@ class Simulation:
         self.solver.h.from_numpy(pad.copy())
         pad[G:G + self.n] = np.where(h > 0.0, hu, 0.0)
         self.solver.hu.from_numpy(pad)
-        self.state_modified()
+        self.state_modified(h)
 
     def _interior(self, field):
         G = self.solver.G
@@ -294,9 +295,8 @@ class Simulation:
         budget = math.inf if max_steps is None else int(max_steps)
         solver, start = self.solver, time.perf_counter()
         if solver.wet:      # to redo this call on the general path if a particle dries
-            saved = (self.solver.h.to_numpy(), self.solver.hu.to_numpy(),
-                     {k: getattr(solver, k)[None] for k in ("t", "dt", "lam", "steps", "clipped_mass",
-                                                    "rejections", "retries", "dt_retry")})
+            saved = (solver.h.to_numpy(), solver.hu.to_numpy(),
+                     {k: getattr(solver, k)[None] for k in solver.RUN_STATE})
         chunk = 64
         while self.t < t_end and budget > 0:
             before, steps_before = self.t, int(solver.steps[None])
