@@ -56,6 +56,7 @@ def check(sim, m0, *, h_bound=math.inf, mass_tol=None):
            "h_max": float(np.max(st["h"])) if finite else math.nan,
            "mass_drift": abs(m - m0) / scale, "clipped_rel": added / scale,
            "unexplained_drift": unexplained, "steps": st["steps"], "t": st["t"]}
+    out["mass_tol"] = mass_tol
     out["ok"] = bool(finite and out["h_min"] >= 0.0 and out["h_max"] <= h_bound
                      and unexplained <= mass_tol)
     return out
@@ -340,7 +341,7 @@ def _why(r) -> str:
     parts = []
     if r.get("h_min", 0) < 0:
         parts.append(f"h_min={r['h_min']:.3g}")
-    if r.get("unexplained_drift", 0) > (MASS_TOL_F32 if r.get("dtype") == "f32" else MASS_TOL):
+    if r.get("unexplained_drift", 0) > r.get("mass_tol", MASS_TOL):
         parts.append(f"unexplained mass drift {r['unexplained_drift']:.3g}")
     if "u_max" in r and r["u_max"] > r["u_bound"]:
         parts.append(f"|u| {r['u_max']:.3g} > {r['u_bound']:.3g}")
