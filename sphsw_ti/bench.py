@@ -367,11 +367,18 @@ def accuracy_table(rows, target=TARGET_L1):
 THROUGHPUT_SCHEMES = {"poster": POSTER, "default": {}}
 
 
+def _bump(x):
+    return 0.2 * np.exp(-((x - 35.0) / 3.0) ** 2)
+
+
+def _dam(x):
+    return np.where(x < 25.0, 2.0, 1.0)
+
+
 def throughput_simulation(n, dtype, loop, arch="cpu", scheme="poster", **options):
     """A wet dam break over a smooth bump with walls (non-flat topography, so the source runs)."""
     from .simulation import Simulation
-    return Simulation((0.0, 50.0), n, topography=lambda x: 0.2 * np.exp(-((x - 35.0) / 3.0) ** 2),
-                      h0=lambda x: np.where(x < 25.0, 2.0, 1.0), bc="wall", dtype=dtype,
+    return Simulation((0.0, 50.0), n, topography=_bump, h0=_dam, bc="wall", dtype=dtype,
                       loop=loop, arch=arch, **THROUGHPUT_SCHEMES[scheme], **options)
 
 
@@ -402,12 +409,10 @@ def throughput_point(n, dtype, loop, *, arch="cpu", scheme="poster"):
 # ----------------------------------------------------------------------------- skips
 def skip_scenes():
     """``{skip: (scene label, Simulation keywords)}``: a scene that allows each skip."""
-    bump = lambda x: 0.2 * np.exp(-((x - 35.0) / 3.0) ** 2)       # noqa: E731
-    dam = lambda x: np.where(x < 25.0, 2.0, 1.0)                   # noqa: E731
-    return {"flat": ("wet dam break, flat bed", dict(topography=0.0, h0=dam)),
-            "wet": ("wet dam break over a bump", dict(topography=bump, h0=dam)),
+    return {"flat": ("wet dam break, flat bed", dict(topography=0.0, h0=_dam)),
+            "wet": ("wet dam break over a bump", dict(topography=_bump, h0=_dam)),
             "fixed_dt": ("wet dam break over a bump, dt fixed",
-                         dict(topography=bump, h0=dam, dt=None))}
+                         dict(topography=_bump, h0=_dam, dt=None))}
 
 
 def skip_point(skip, n, loop, *, repeats=3):
@@ -424,9 +429,11 @@ def skip_point(skip, n, loop, *, repeats=3):
         sim = Simulation((0.0, 50.0), n, bc="wall", loop=loop, specialize=specialize, **kw)
         assert sim.specialized == specialize, (skip, sim.specialized)
 
-        def run(sim=sim):
+        def run(sim=sim):       # the steps only, as in throughput_point
             sim.reset()
+            t0 = time.perf_counter()
             sim.run(1e9, max_steps=steps)
+            return time.perf_counter() - t0
         res = measure(lambda sim=sim: sim, run, lambda _: {}, repeats=repeats)
         times[name] = res["warm_s"]
         states[name] = sim.state()
@@ -548,7 +555,8 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
     tp_sizes = list(throughput_sizes or (THROUGHPUT_SIZES[:-1] if quick else THROUGHPUT_SIZES))
     tp_cfg = [(sch, d, lp) for sch in THROUGHPUT_SCHEMES for d in ("f64", "f32")
               for lp in ("serial", "parallel")] if throughput else []
-    skip_cfg = [(sk, n, "serial" if n < 20_000 else "parallel") for sk in skip_scenes()
+    from .simulation import SERIAL_BELOW
+    skip_cfg = [(sk, n, "serial" if n < SERIAL_BELOW else "parallel") for sk in skip_scenes()
                 for n in (skip_sizes or SKIP_SIZES)] if skips else []
     total = (len(problems) * (len(var) + len(peers)) * len(sizes) + len(tp_cfg) * len(tp_sizes)
              + len(skip_cfg))
