@@ -374,10 +374,12 @@ def prepare_member(lay, k, spec, bc_base=None) -> _Member:
     floor = lam_floor((left, right), Z_internal, o.g, series,
                       rain_depth=h_scale if src is not None and src.rain else None)
     thresholds = operator.depth_thresholds(h_scale, lay.real)
-    wet = "wet" in allowed and float(h.min()) >= WET_FRACTION * h_scale
+    starts_wet = float(h.min()) >= WET_FRACTION * h_scale
+    wet = "wet" in allowed and starts_wet
     if wet and float(h.min()) <= thresholds["shore_depth"]:     # as Simulation.set_state
         wet = False
-    scheme = Scheme(flux=o.flux, limiter=o.limiter, order=o.order, integrator=o.integrator,
+    integrator = o.integrator_for(starts_wet)
+    scheme = Scheme(flux=o.flux, limiter=o.limiter_for(integrator), order=o.order, integrator=integrator,
                     banks=o.banks, g=o.g, sweep=lay.sweep,
                     coefficients=tuple(lay.gradient.coefficients),
                     bc=(_tabled(left), _tabled(right)),

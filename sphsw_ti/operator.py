@@ -83,7 +83,7 @@ class PairOperator:
     dry_eps2 = SceneValue()
 
     def __init__(self, *, real, g, flux, limiter, order, flat, wet, banks, abs_sum, h_scale=1.0,
-                 source=None, x_ratio=X_RATIO, balance="rest", scene=None):
+                 source=None, x_ratio=X_RATIO, balance="rest", scene=None, predicted=False):
         self.scene = scene
         self.real = real
         self.g_value = float(g)
@@ -97,6 +97,7 @@ class PairOperator:
         # balance="moving": the fully well-balanced hydrodynamic reconstruction (_pair_moving);
         # on a flat bottom it is the rest scheme's flat path, so it is compiled in only with Z
         self.moving = balance == "moving" and not self.flat
+        self.predicted = bool(predicted) and self.order == 2     # MUSCL–Hancock (predict)
         self.x_cap = x_ratio is not None
         self.x_ratio = float(x_ratio) if self.x_cap else 0.0
         f64 = real == ti.f64
@@ -108,6 +109,9 @@ class PairOperator:
                 setattr(self, name, value)
         # balance="moving": Newton on the Bernoulli relation stops below this relative step
         self.newton_tol = 4.0 * eps
+        # a predicted update rejects an attempt whose depth falls below -negative_ratio *
+        # shore_depth (= -64 eps h_scale); shallower negatives are round-off, clipped
+        self.negative_ratio = 64.0 * eps / 1e-6
 
     # ------------------------------------------------------------ one particle
     @ti.func
@@ -166,6 +170,50 @@ class PairOperator:
             out = ti.Vector([limit(st2[1] - st1[1], st1[1] - st0[1]),
                              limit(st2[2] - st1[2], st1[2] - st0[2]),
                              limit(st2[3] - st1[3], st1[3] - st0[3]), near], dt=self.real)
+        return out
+
+    @ti.func
+    def predict(self, prev, state, nxt, slope, f):
+        """MUSCL–Hancock's predictor: the particle ``state`` at ``t + dt/2`` from its limited
+        slopes (per particle spacing), ``f = dt / (2 dx)``, by the quasi-linear form of the
+        shallow-water equations (van Leer 1984; Toro 2009, §14.4):
+
+        - ``balance="rest"``, slopes of ``(H, u, X)``: ``H_t = -(u h_x + h u_x)`` with
+          ``h_x = X H_x + H X_x``, ``u_t = -(u u_x + g H_x)``; ``X = h / H`` after.
+        - ``balance="moving"``, slopes of ``(q, E, Z)``: ``h_t = -q_x``,
+          ``q_t = -u q_x - g h E_x`` (zero on a steady state: ``q_x = E_x = 0``).
+
+        The lake at rest (``H_x = u = u_x = 0``) and a steady state are
+        kept exactly. The state itself where its stencil is (nearly) dry, where ``f = 0`` (a
+        redone attempt) or where the predicted depth would not be positive."""
+        out = state
+        if ti.static(self.predicted):
+            if slope[3] == 0.0 and f != 0.0:
+                g = self.real(self.g_value)
+                h, H, u = state[0], state[1], state[2]
+                u_new = u
+                dh = ti.cast(0.0, self.real)
+                if ti.static(self.moving):
+                    q = h * u
+                    h_new = h - f * slope[0]
+                    q_new = q - f * (u * slope[0] + g * h * slope[1])
+                    if h_new > 0.0:
+                        u_new = q_new / h_new
+                    dh = h_new - h
+                else:
+                    X = state[3]
+                    h_x = X * slope[0] + H * slope[2]
+                    H_new = H - f * (u * h_x + h * slope[1])
+                    u_new = u - f * (u * slope[1] + g * slope[0])
+                    dh = H_new - H
+                h_new = h + dh
+                if h_new > 0.0:
+                    H_new = H + dh                   # H itself where h is unchanged
+                    X_new = state[3]                 # moving: Z; flat: 1
+                    if ti.static(not self.moving and not self.flat):
+                        X_new = self.fraction(h_new, H_new)
+                    out = ti.Vector([h_new, H_new, u_new, X_new,
+                                     ti.sqrt(g * H_new)], dt=self.real)
         return out
 
     # ------------------------------------------------------------ one pair

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .fluxes import FLUXES
-from .integrators import STAGE_WEIGHTS
+from .integrators import PREDICTED, STAGE_WEIGHTS
 from .limiters import LIMITERS
 from .smoothing import KERNELS, SmoothingKernel
 from .sweep import SWEEPS
@@ -133,8 +133,12 @@ class Options:
       2 (MUSCL reconstruction of ``H, u, X`` along each pair with ``limiter``).
     - ``flux``: ``"hll"`` | ``"rusanov"`` | a flux ``ti.func``; ``kernel``: ``"bell"`` |
       ``"wendland_c2"`` | ``"cubic_spline"`` | a ``SmoothingKernel``, smoothing length
-      ``kappa * dx``; ``limiter``: ``"mc"`` | ``"minmod"`` | ``"van_albada"`` | a ``ti.func``.
-    - ``integrator``: ``"euler"`` | ``"ssprk2"`` | ``"ssprk3"``.
+      ``kappa * dx``; ``limiter``: ``"mc"`` | ``"minmod"`` | ``"van_albada"`` | a ``ti.func``
+      | ``"auto"`` (``limiter_for``: van Albada with ``"hancock"``, else MC).
+    - ``integrator``: ``"euler"`` | ``"ssprk2"`` | ``"ssprk3"`` | ``"hancock"`` (order 2:
+      MUSCL–Hancock, one stage from states predicted to ``t + dt/2``, at the first-order bound)
+      | ``"auto"`` (``integrator_for``: ``"hancock"`` at order 2 on a scene that starts wet
+      everywhere, else ``"ssprk2"``).
     - ``cfl``: fraction of each order's positivity bound; ``dt``: ``None`` (adaptive) or a
       fixed step; ``max_retries``: rejected attempts allowed in a row (0: no rejection).
     - ``banks``: a pair whose dry member stands at or above the wet member's free surface is a
@@ -158,8 +162,8 @@ class Options:
     kernel: object = "bell"
     kappa: float = 2.0
     order: int = 2
-    limiter: object = "mc"
-    integrator: str = "ssprk2"
+    limiter: object = "auto"
+    integrator: str = "auto"
     cfl: float = 0.9
     dt: float | None = None
     max_retries: int = 16
@@ -179,7 +183,8 @@ class Options:
         put("flux", _named_or_object("flux", self.flux, FLUXES, check=callable))
         put("kernel", _named_or_object("kernel", self.kernel, KERNELS,
                                        check=lambda k: isinstance(k, SmoothingKernel)))
-        put("limiter", _named_or_object("limiter", self.limiter, LIMITERS, check=callable))
+        put("limiter", _named_or_object("limiter", self.limiter, {"auto": None, **LIMITERS},
+                                        check=callable))
         if isinstance(self.kappa, bool) or not isinstance(self.kappa, numbers.Real):
             raise ValueError(f"kappa must be a number in (1, 16], got {self.kappa!r}")
         put("kappa", float(self.kappa))
@@ -187,7 +192,10 @@ class Options:
             raise ValueError(f"order must be 1 (the poster's scheme) or 2 (MUSCL along pairs), "
                              f"got {self.order!r}")
         put("order", int(self.order))
-        _choice("integrator", self.integrator, STAGE_WEIGHTS)
+        _choice("integrator", self.integrator, ("auto",) + tuple(STAGE_WEIGHTS))
+        if self.integrator in PREDICTED and self.order != 2:
+            raise ValueError(f"integrator={self.integrator!r} needs order=2 (its predictor uses "
+                             f"the limited slopes), got order={self.order}")
         put("cfl", finite_number("cfl", self.cfl, low=0.0, high=1.0))
         if self.dt is not None:
             put("dt", finite_number("dt", self.dt, low=0.0))
@@ -201,6 +209,22 @@ class Options:
         _choice("arch", self.arch, ARCHS)
         _choice("dtype", self.dtype, DTYPES)
         put("g", finite_number("g", self.g, low=0.0))
+
+    def integrator_for(self, starts_wet: bool) -> str:
+        """The integrator that runs: ``integrator``, or for ``"auto"`` MUSCL–Hancock at order 2
+        on a scene that starts wet everywhere, else SSP-RK2 (at dam-break fronts onto a dry bed
+        Hancock's first-order Euler front is less accurate: docs/scheme_notes.md §2d)."""
+        if self.integrator != "auto":
+            return self.integrator
+        return "hancock" if self.order == 2 and starts_wet else "ssprk2"
+
+    def limiter_for(self, integrator: str):
+        """The limiter that runs: ``limiter``, or for ``"auto"`` van Albada with MUSCL–Hancock
+        (smooth: with MC, Hancock ends in a limit cycle at the transcritical bump's crest,
+        residual 6e-6 at t = 300, where van Albada reaches 1e-9 at t = 84) and MC otherwise."""
+        if not (isinstance(self.limiter, str) and self.limiter == "auto"):
+            return self.limiter
+        return "van_albada" if integrator == "hancock" else "mc"
 
     @classmethod
     def names(cls) -> tuple:

@@ -169,7 +169,12 @@ class Simulation:
         if source is not None and not callable(source):
             raise ValueError(f"source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got {source!r}")
 
-        if options.order == 2 and options.integrator == "euler":
+        h_scale = float(h.max()) if h.max() > 0 else 1.0
+        starts_wet = float(h.min()) >= WET_FRACTION * h_scale
+        # the integrator that runs (Options.integrator_for: "auto" picks by the initial state)
+        self.integrator = options.integrator_for(starts_wet)
+        self.limiter = options.limiter_for(self.integrator)
+        if options.order == 2 and self.integrator == "euler":
             warnings.warn("order=2 with integrator='euler' is linearly unstable: on a lake at "
                           "rest 1e-10 noise grows to |hu| ~ 1 in 3000 steps at cfl 0.9 (5e-2 at "
                           "cfl 0.5); use integrator='ssprk2' or 'ssprk3', or order=1",
@@ -189,12 +194,12 @@ class Simulation:
         self.sweep = ("particle" if gpu else "window") if options.sweep == "auto" else options.sweep
         self.loop = (("parallel" if gpu or n >= SERIAL_BELOW else "serial")
                      if options.loop == "auto" else options.loop)
-        self._h_scale = float(h.max()) if h.max() > 0 else 1.0
+        self._h_scale = h_scale
         self._np_real = np.float64 if options.dtype == "f64" else np.float32
         allowed = set(options.specialize)
         self._fixed = "fixed_dt" in allowed and options.dt is not None
         scheme = self._scheme(flat="flat" in allowed and bool(np.all(Z == Z[0])),
-                              wet="wet" in allowed and float(h.min()) >= WET_FRACTION * self._h_scale)
+                              wet="wet" in allowed and starts_wet)
         self._lattice = POOL.acquire(**lattice_shape(scheme, n, options.dtype, self._table_rows()))
         weakref.finalize(self, POOL.release, self._lattice)
         self.solver = build(self._lattice, scheme)
@@ -320,7 +325,7 @@ class Simulation:
 
     def _scheme(self, *, flat, wet) -> Scheme:
         o = self.options
-        return Scheme(flux=o.flux, limiter=o.limiter, order=o.order, integrator=o.integrator,
+        return Scheme(flux=o.flux, limiter=self.limiter, order=o.order, integrator=self.integrator,
                       banks=o.banks, g=o.g, sweep=self.sweep,
                       coefficients=tuple(self.gradient.coefficients), bc=self.bc,
                       flat=flat, wet=wet, fixed_step=self._fixed, source=self._source,

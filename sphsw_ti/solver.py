@@ -19,7 +19,7 @@ import taichi as ti
 
 from . import boundary
 from .fluxes import FLUXES
-from .integrators import STAGE_WEIGHTS
+from .integrators import PREDICTED, STAGE_WEIGHTS
 from .limiters import LIMITERS
 from .operator import PairOperator
 from .stepper import SSPStepper
@@ -59,9 +59,17 @@ class Scheme:
         return continues_ghosts(self.order, self.balance)
 
     @property
+    def predicted(self) -> bool:
+        """A one-stage update from predicted states (``integrators.PREDICTED``)."""
+        return self.integrator in PREDICTED
+
+    @property
     def abs_sum(self) -> float:
-        """``sum_k c_k``, doubled at order 2: ``dt = cfl / (lambda * abs_sum)`` (stepper.py)."""
-        return float(sum(self.coefficients)) * (2.0 if self.order == 2 else 1.0)
+        """``sum_k c_k``, doubled at order 2 (MUSCL's midpoint values may hold twice a
+        particle's content) except for a predicted update, which runs at the first-order bound
+        and checks positivity: ``dt = cfl / (lambda * abs_sum)`` (stepper.py)."""
+        doubled = self.order == 2 and not self.predicted
+        return float(sum(self.coefficients)) * (2.0 if doubled else 1.0)
 
 
 def continues_ghosts(order: int, balance: str) -> bool:
@@ -97,7 +105,8 @@ def lam_floor(bc, Z_internal, g, series=None, rain_depth=None) -> float:
 def lattice_shape(scheme: Scheme, n: int, dtype: str, table_rows: int = 0) -> dict:
     """What ``lattice.POOL.acquire`` needs for ``scheme`` at ``n`` particles (``table_rows``:
     rows of the boundary time series, 0 without)."""
-    in_place = SWEEP_CLASSES[scheme.sweep].in_place
+    # a predicted update keeps the step's initial state for a rejected attempt: never in place
+    in_place = SWEEP_CLASSES[scheme.sweep].in_place and not scheme.predicted
     stages = len(STAGE_WEIGHTS[scheme.integrator])
     n_chunks = (n + WindowSweep.CHUNK - 1) // WindowSweep.CHUNK
     return dict(n=n, G=scheme.ghost_width, real=REAL[dtype],
@@ -125,7 +134,8 @@ class HybridSolver:
                                order=scheme.order, flat=scheme.flat, wet=scheme.wet,
                                banks=scheme.banks, abs_sum=float(sum(scheme.coefficients)),
                                scene=lattice, source=scheme.source,
-                               x_ratio=scheme.x_ratio, balance=scheme.balance)
+                               x_ratio=scheme.x_ratio, balance=scheme.balance,
+                               predicted=scheme.predicted)
         self.sources = None
         if scheme.sources is not None and scheme.sources.active:
             from .sources import SourceTerms
@@ -136,6 +146,7 @@ class HybridSolver:
                                   coefficients=scheme.coefficients, order=scheme.order,
                                   stage_weights=STAGE_WEIGHTS[scheme.integrator], bc=scheme.bc,
                                   abs_sum=scheme.abs_sum, fixed_step=scheme.fixed_step,
+                                  predicted=scheme.predicted,
                                   continue_ghosts=scheme.continues_ghosts, sources=self.sources)
         self.advance_serial = self.stepper.advance_serial
         self.step_parallel = self.stepper.step_parallel

@@ -277,7 +277,21 @@ class SourceTerms:
     @ti.func
     def apply(self, i, dt, h, hu):
         """Rain, infiltration and implicit friction on the forward-Euler values ``(h, hu)`` of
-        particle ``i``; returns the new pair (see the module docstring)."""
+        particle ``i``; returns the new pair (see the module docstring) and books the volumes
+        rained and infiltrated in the stage sums."""
+        h, hu, rained, removed = self.local(i, dt, h, hu)
+        if ti.static(self.spec.rain):
+            ti.atomic_add(self.f.sums[0], ti.cast(rained, ti.f64))
+        if ti.static(self.spec.infiltration):
+            ti.atomic_add(self.f.sums[1], ti.cast(removed, ti.f64))
+        return h, hu
+
+    @ti.func
+    def local(self, i, dt, h, hu):
+        """``apply`` without the booking: ``(h, hu, rained, infiltrated)`` after ``dt`` of the
+        sources alone (MUSCL–Hancock's predictor uses it for its half step)."""
+        rained = ti.cast(0.0, self.real)
+        removed = ti.cast(0.0, self.real)
         if ti.static(self.spec.rain):
             rate = ti.cast(0.0, self.real)
             if ti.static(self.spec.rain_steps > 1):
@@ -288,11 +302,10 @@ class SourceTerms:
                 rate = self.f.rain[0, i]
             before = h
             h = h + dt * rate
-            ti.atomic_add(self.f.sums[0], ti.cast(h - before, ti.f64))
+            rained = h - before
         if ti.static(self.spec.infiltration):
             removed = ti.min(dt * self.f.infil[None], ti.max(h, 0.0))
             h = h - removed
-            ti.atomic_add(self.f.sums[1], ti.cast(removed, ti.f64))
         if ti.static(self.has_law):
             if h <= 0.0:
                 hu = 0.0
@@ -305,4 +318,4 @@ class SourceTerms:
                 elif hu != 0.0:       # (0 * inf would be NaN where dt k / h^alpha overflows)
                     d4 = 4.0 * dt * self.f.k[i] / h_a * ti.abs(hu)
                     hu = 2.0 * hu / (1.0 + ti.sqrt(1.0 + d4))
-        return h, hu
+        return h, hu, rained, removed

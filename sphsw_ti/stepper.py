@@ -10,7 +10,9 @@ positive while ``dt * lambda * abs_sum <= 1`` for the wave speed ``lambda`` of t
 input (``abs_sum = sum_k c_k``, doubled at order 2: MUSCL's midpoint values of a particle may
 hold twice its content). ``dt = cfl / (lambda * abs_sum)`` from the speed at the start of the
 step; a stage whose input is faster than that allows rejects the attempt (docs/scheme_notes.md
-§2b). ``advance_serial`` runs many steps in one launch (every loop serial: wins at small n,
+§2b). MUSCL–Hancock (``integrators.PREDICTED``) is one stage from predicted states at the
+first-order bound, into a buffer: an attempt that would leave a depth below round-off is
+rejected and redone without the predictor at half the step (docs/scheme_notes.md §2d). ``advance_serial`` runs many steps in one launch (every loop serial: wins at small n,
 where a parallel dispatch costs ~90 µs); ``step_parallel`` runs one step with parallel loops.
 Both execute the same ``_one_step``.
 """
@@ -19,6 +21,7 @@ import taichi as ti
 
 from . import boundary
 from .operator import SceneValue
+from .sweep import ParticleSweep
 
 
 @ti.data_oriented
@@ -28,8 +31,32 @@ class StageUpdate:
     def __init__(self, lattice, op, sources=None):
         self.lattice, self.op = lattice, op
         self.real = lattice.real
+        self.predicted = op.predicted     # an armed attempt rejects a depth below round-off
         self.sources = sources         # sources.SourceTerms or None (compiled away)
         self.has_sources = sources is not None
+
+    @ti.func
+    def predict(self, m, prev, state, nxt, slope, f):
+        """Particle ``m``'s state at ``t + dt/2`` for MUSCL–Hancock: the pair operator's
+        predictor (``PairOperator.predict``, ``f = dt / 2dx``), then, where it predicted an
+        particle, the sources over ``dt/2`` (``SourceTerms.local``; a ghost with its edge
+        particle's coefficients): friction balances the flux terms on a steady flow, and the
+        predicted state must keep that balance, at the open ends too."""
+        out = self.op.predict(prev, state, nxt, slope, f)
+        if ti.static(self.has_sources and self.op.predicted):
+            if f != 0.0 and slope[3] == 0.0:
+                half = ti.cast(0.5 * self.lattice.dt[None], self.real)
+                edge = ti.min(ti.max(m, 0), self.lattice.n - 1)
+                hu0 = out[0] * out[2]
+                h, hu, _, _ = self.sources.local(edge, half, out[0], hu0)
+                if h != out[0] or hu != hu0:        # (no source: the same bits)
+                    H = out[1] + (h - out[0])
+                    X = out[3]
+                    if ti.static(not self.op.moving):
+                        X = self.op.fraction(h, H)
+                    out = ti.Vector([h, H, self.op.velocity(h, hu), X,
+                                     ti.sqrt(self.real(self.op.g_value) * H)], dt=self.real)
+        return out
 
     @ti.func
     def apply(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
@@ -45,7 +72,14 @@ class StageUpdate:
             h_new = self.lattice.h[i] + self.real(1.0 - a) * (h_new - self.lattice.h[i])
             hu_new = self.lattice.hu[i] + self.real(1.0 - a) * (hu_new - self.lattice.hu[i])
         if h_new <= 0.0:  # below zero only by round-off under the CFL bound
-            if h_new < 0.0:
+            if ti.static(self.predicted):
+                # an armed predicted attempt (rejected = -1) is rejected instead (stepper)
+                if (h_new < -self.real(self.op.negative_ratio * self.op.shore_depth)
+                        and self.lattice.rejected[None] != 0):
+                    self.lattice.rejected[None] = 1
+                elif h_new < 0.0:
+                    ti.atomic_add(self.lattice.clipped_mass[None], -h_new)
+            elif h_new < 0.0:
                 ti.atomic_add(self.lattice.clipped_mass[None], -h_new)
             h_new = ti.cast(0.0, self.real)
             hu_new = ti.cast(0.0, self.real)
@@ -65,7 +99,7 @@ class SSPStepper:
     lam_floor = SceneValue()
 
     def __init__(self, lattice, op, sweep_class, *, coefficients, order, stage_weights, bc,
-                 abs_sum, fixed_step, continue_ghosts=False, sources=None):
+                 abs_sum, fixed_step, continue_ghosts=False, sources=None, predicted=False):
         self.lattice, self.op = lattice, op
         self.continue_ghosts = bool(continue_ghosts)     # Scheme.continues_ghosts
         self.scene = lattice
@@ -74,6 +108,8 @@ class SSPStepper:
         self.has_sources = sources is not None
         self.update = StageUpdate(lattice, op, sources)
         self.sweep = sweep_class(lattice, op, self.update, coefficients, order)
+        # one pair at a time, as every sweep evaluates it (the open ends' mass booking)
+        self.pairs = ParticleSweep(lattice, op, self.update, coefficients, order)
         self.stage_weights = tuple(stage_weights)
         self.left, self.right = bc
         self.abs_sum = float(abs_sum)
@@ -81,6 +117,10 @@ class SSPStepper:
         self.n, self.G = lattice.n, lattice.G
         self.coeffs = tuple(coefficients)
         self.order = order
+        # MUSCL–Hancock (integrators.PREDICTED): the predictor's dt / (2 dx), with
+        # 1 / dx = sum_k k c_k (the renormalized gradient's first moment, smoothing.py)
+        self.predicted = bool(predicted) and op.predicted
+        self.half_inv_dx = 0.5 * sum(k * c for k, c in enumerate(self.coeffs, start=1))
         # open ends: ghosts from the characteristics, the mass crossing each end, time series
         self.open = self.left.is_open or self.right.is_open
         self.has_series = self.left.has_series or self.right.has_series
@@ -93,7 +133,8 @@ class SSPStepper:
         # the sweep allows it, else through a buffer copied back.
         stages = len(self.stage_weights)
         state, bufs = (lattice.h, lattice.hu), lattice.buffers
-        self.copy_back = stages == 1 and not self.sweep.in_place
+        # a predicted stage keeps the initial state until it is accepted
+        self.copy_back = stages == 1 and (not self.sweep.in_place or self.predicted)
         self.stage_plan = []
         for s in range(stages):
             src = state if s == 0 else bufs[(s - 1) % len(bufs)]
@@ -166,23 +207,12 @@ class SSPStepper:
         return speed
 
     @ti.func
-    def _state(self, hb: ti.template(), hub: ti.template(), m):
-        return self.op.state_of(hb[m], hub[m], self.lattice.Z[m])
-
-    @ti.func
-    def _pair_mass(self, hb: ti.template(), hub: ti.template(), L, k: ti.template()):
+    def _pair_mass(self, hb: ti.template(), hub: ti.template(), L, k: ti.template(), f):
         """``X F^H`` of the pair ``(L, L + k)``, as the sweeps evaluate it."""
-        sl_L = ti.Vector.zero(self.real, 4)
-        sl_R = ti.Vector.zero(self.real, 4)
-        if ti.static(self.order == 2):
-            sl_L = self.op.slope_of(self._state(hb, hub, L - 1), self._state(hb, hub, L),
-                                    self._state(hb, hub, L + 1))
-            sl_R = self.op.slope_of(self._state(hb, hub, L + k - 1), self._state(hb, hub, L + k),
-                                    self._state(hb, hub, L + k + 1))
-        return self.op.pair(k, self._state(hb, hub, L), self._state(hb, hub, L + k), sl_L, sl_R)[0]
+        return self.pairs._pair(hb, hub, L, k, f)[0]
 
     @ti.func
-    def _inflow_rates(self, hb: ti.template(), hub: ti.template()):
+    def _inflow_rates(self, hb: ti.template(), hub: ti.template(), f):
         """``d/dt sum_i h_i`` through each open end (inward positive), from the pairs between
         real particles and ghosts: ``sum_k c_k sum_{L=-k}^{-1} X F^H(L, L+k)`` on the left,
         ``-sum_k c_k sum_{L=n-k}^{n-1} X F^H(L, L+k)`` on the right (every other pair cancels
@@ -193,9 +223,9 @@ class SSPStepper:
             c = ti.static(self.coeffs[k - 1])
             for j in ti.static(range(k)):
                 if ti.static(self.left.is_open):
-                    rate_l += c * ti.cast(self._pair_mass(hb, hub, -k + j, k), ti.f64)
+                    rate_l += c * ti.cast(self._pair_mass(hb, hub, -k + j, k, f), ti.f64)
                 if ti.static(self.right.is_open):
-                    rate_r -= c * ti.cast(self._pair_mass(hb, hub, self.n - k + j, k), ti.f64)
+                    rate_r -= c * ti.cast(self._pair_mass(hb, hub, self.n - k + j, k, f), ti.f64)
         return rate_l, rate_r
 
     @ti.func
@@ -278,6 +308,14 @@ class SSPStepper:
             self.lattice.lam[None] = ti.cast(0.0, self.real)
         stages = ti.static(len(self.stage_weights))
         can_reject = adaptive and self.lattice.retries[None] < self.lattice.max_retries[None]
+        # MUSCL–Hancock: the predictor's f = dt / 2dx on a first attempt (armed to reject a
+        # negative depth); a redone attempt runs without it at half the step
+        f = ti.cast(0.0, self.real)
+        if ti.static(self.predicted):
+            if self.lattice.retries[None] == 0:
+                f = ti.cast(self.half_inv_dx * self.lattice.dt[None], self.real)
+                if can_reject:
+                    self.lattice.rejected[None] = -1
         for s in ti.static(range(stages)):
             src, dst, in_place, track = ti.static(self.stage_plan[s])
             if ti.static(stages > 1 and s == stages - 1 and not self.fixed_step):
@@ -289,7 +327,7 @@ class SSPStepper:
             if ti.static(self.open):
                 # dst = u0 + (1 - a)(src + dt L(src) - u0): the booked mass follows the same
                 # blend, so sum h of the new state = sum h of u0 + the booked inflow
-                rate_l, rate_r = self._inflow_rates(src[0], src[1])
+                rate_l, rate_r = self._inflow_rates(src[0], src[1], f)
                 step = ti.cast(self.lattice.dt[None], ti.f64)
                 keep = ti.static(1.0 - self.stage_weights[s])
                 inflow_l = keep * (inflow_l + step * rate_l)
@@ -298,7 +336,8 @@ class SSPStepper:
                 self.sweep.save_halos(src[0], src[1])
             if ti.static(self.has_sources):
                 self.sources.begin_stage(s)
-            self.sweep.stage(src[0], src[1], dst[0], dst[1], self.stage_weights[s], track, in_place)
+            self.sweep.stage(src[0], src[1], dst[0], dst[1], self.stage_weights[s], track, in_place,
+                             f)
             if ti.static(self.has_sources):
                 self.sources.end_stage(s)
             if ti.static(s < stages - 1 and not self.fixed_step):
@@ -308,8 +347,15 @@ class SSPStepper:
                     self.lattice.rejected[None] = 1
                     self.lattice.dt_retry[None] = self.lattice.cfl[None] / (lam_s * self.abs_sum)
                     self.lattice.dt[None] = 0.0       # the remaining stages are no-ops
+        if ti.static(self.predicted):
+            if self.lattice.rejected[None] == 1:        # a depth fell below round-off
+                self.lattice.dt_retry[None] = 0.5 * dt
+                self.lattice.dt[None] = 0.0
+            else:
+                self.lattice.rejected[None] = 0
         if ti.static(self.copy_back):
-            self._copy_back(self.lattice.buffers[0][0], self.lattice.buffers[0][1])
+            if self.lattice.rejected[None] == 0:
+                self._copy_back(self.lattice.buffers[0][0], self.lattice.buffers[0][1])
         if stall != 0:
             self.lattice.series_stall[None] = 1
         elif self.lattice.rejected[None] != 0:

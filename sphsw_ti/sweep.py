@@ -11,8 +11,9 @@
   pair evaluated from both of its members (twice the flux work, no serial dependence); it never
   updates in place.
 
-``stage(src, dst, a, track, in_place)`` computes every particle's rates with the pair operator
-and hands them to ``update`` (the stepper's per-particle stage update); it returns nothing and
+``stage(src, dst, a, track, in_place, f)`` computes every particle's rates with the pair
+operator (from states predicted with ``f = dt / 2dx`` when the scheme predicts) and hands them
+to ``update`` (the stepper's per-particle stage update); it returns nothing and
 reduces the stage's wave speed into ``lattice.lam`` when ``track`` is set.
 """
 
@@ -55,35 +56,43 @@ class ParticleSweep:
         return self.op.state_of(hb[m], hub[m], self.lattice.Z[m])
 
     @ti.func
-    def _slope(self, hb: ti.template(), hub: ti.template(), m):
-        return self.op.slope_of(self._state(hb, hub, m - 1), self._state(hb, hub, m),
-                                self._state(hb, hub, m + 1))
+    def _member(self, hb: ti.template(), hub: ti.template(), m, f):
+        """Particle ``m``'s state and (order 2) limited slopes; the state predicted to
+        ``t + dt/2`` when the scheme predicts (``PairOperator.predict``, ``f = dt / 2dx``)."""
+        st = self._state(hb, hub, m)
+        sl = ti.Vector.zero(self.real, SLOPE_SIZE)
+        if ti.static(self.order == 2):
+            prev, nxt = self._state(hb, hub, m - 1), self._state(hb, hub, m + 1)
+            sl = self.op.slope_of(prev, st, nxt)
+            st = self.update.predict(m, prev, st, nxt, sl, f)
+        return st, sl
 
     @ti.func
-    def _pair(self, hb: ti.template(), hub: ti.template(), L, k: ti.template()):
-        return self.op.pair(k, self._state(hb, hub, L), self._state(hb, hub, L + k),
-                            self._slope(hb, hub, L), self._slope(hb, hub, L + k))
+    def _pair(self, hb: ti.template(), hub: ti.template(), L, k: ti.template(), f):
+        st_L, sl_L = self._member(hb, hub, L, f)
+        st_R, sl_R = self._member(hb, hub, L + k, f)
+        return self.op.pair(k, st_L, st_R, sl_L, sl_R)
 
     @ti.func
-    def rates(self, hb: ti.template(), hub: ti.template(), i):
+    def rates(self, hb: ti.template(), hub: ti.template(), i, f):
         """``(dh/dt, dhu/dt)`` at particle ``i`` from the state in ``(hb, hub)``."""
         acc = ti.Vector.zero(self.real, PAIR_SIZE)
         x_lo = ti.cast(0.0, self.real)      # range of X_ij - 1 over the pairs of i
         x_hi = ti.cast(-1.0, self.real)
         for k in ti.static(range(1, self.K + 1)):
-            right = self._pair(hb, hub, i, k)
-            left = self._pair(hb, hub, i - k, k)
+            right = self._pair(hb, hub, i, k, f)
+            left = self._pair(hb, hub, i - k, k, f)
             acc += self.real(self.coeffs[k - 1]) * self.op.combine(right, left)
             x_lo = ti.min(x_lo, right[5], left[5])
             x_hi = ti.max(x_hi, right[5], left[5])
-        return self.op.finish(i, self._state(hb, hub, i), acc, x_lo, x_hi)
+        return self.op.finish(i, self._member(hb, hub, i, f)[0], acc, x_lo, x_hi)
 
     @ti.func
     def stage(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
               dst_hu: ti.template(), a: ti.template(), track: ti.template(),
-              in_place: ti.template()):
+              in_place: ti.template(), f):
         for i in range(self.lattice.n):
-            rate_h, rate_hu = self.rates(src_h, src_hu, i)
+            rate_h, rate_hu = self.rates(src_h, src_hu, i, f)
             h_new, speed = self.update.apply(src_h, src_hu, dst_h, dst_hu, a, track, i,
                                              rate_h, rate_hu)
             if ti.static(track):
@@ -133,9 +142,17 @@ class WindowSweep:
         return self.op.state_of(h, hu, self.lattice.Z[m])
 
     @ti.func
+    def _member(self, states: ti.template(), preds: ti.template(), j: ti.template()):
+        """The state of particle ``m + j`` the pairs use: predicted, or as read."""
+        out = _row(states, self.G - self.K + j)
+        if ti.static(self.op.predicted):
+            out = _row(preds, j)
+        return out
+
+    @ti.func
     def stage(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
               dst_hu: ti.template(), a: ti.template(), track: ti.template(),
-              in_place: ti.template()):
+              in_place: ti.template(), f):
         K = ti.static(self.K)
         o = ti.static(self.G - self.K)                     # 1 at order 2: slope stencils
         W = ti.static(self.K + 1 + 2 * (self.G - self.K))  # states of m - o .. m + K + o
@@ -158,16 +175,24 @@ class WindowSweep:
                 for c in ti.static(range(S)):
                     states[j, c] = st[c]
             slopes = ti.Matrix.zero(self.real, K + 1, SLOPE_SIZE)      # order 2: slopes of m .. m + K
+            # the states of m .. m + K predicted to t + dt/2 (PairOperator.predict), if the
+            # scheme predicts; ``states`` keeps the raw ones for the slopes still to come
+            preds = ti.Matrix.zero(self.real, K + 1 if ti.static(self.op.predicted) else 1, S)
             if ti.static(self.order == 2):
                 for j in ti.static(range(K + 1)):
                     sl = self.op.slope_of(_row(states, j), _row(states, j + 1), _row(states, j + 2))
                     for c in ti.static(range(SLOPE_SIZE)):
                         slopes[j, c] = sl[c]
+                    if ti.static(self.op.predicted):
+                        pr = self.update.predict(start - K + j, _row(states, j), _row(states, j + 1),
+                                                 _row(states, j + 2), sl, f)
+                        for c in ti.static(range(S)):
+                            preds[j, c] = pr[c]
             for m in range(start - K, end):
-                own = _row(states, o)
+                own = self._member(states, preds, 0)
                 own_slope = _row(slopes, 0)
-                rights = [self.op.pair(k, own, _row(states, o + k), own_slope, _row(slopes, k))
-                          for k in ti.static(range(1, K + 1))]
+                rights = [self.op.pair(k, own, self._member(states, preds, k), own_slope,
+                                       _row(slopes, k)) for k in ti.static(range(1, K + 1))]
                 if m >= start:
                     acc = ti.Vector.zero(self.real, PAIR_SIZE)
                     x_lo = ti.cast(0.0, self.real)
@@ -200,9 +225,17 @@ class WindowSweep:
                     for j in ti.static(range(K)):
                         for c in ti.static(range(SLOPE_SIZE)):
                             slopes[j, c] = slopes[j + 1, c]
+                        if ti.static(self.op.predicted):
+                            for c in ti.static(range(S)):
+                                preds[j, c] = preds[j + 1, c]
                     sl = self.op.slope_of(_row(states, K), _row(states, K + 1), _row(states, K + 2))
                     for c in ti.static(range(SLOPE_SIZE)):
                         slopes[K, c] = sl[c]
+                    if ti.static(self.op.predicted):
+                        pr = self.update.predict(m + K + 1, _row(states, K), _row(states, K + 1),
+                                             _row(states, K + 2), sl, f)
+                        for c in ti.static(range(S)):
+                            preds[K, c] = pr[c]
             if ti.static(track):
                 ti.atomic_max(self.lattice.lam[None], chunk_speed)     # one atomic per chunk
             if ti.static(self.op.wet):

@@ -20,6 +20,11 @@ SCENES = {
 }
 
 
+# the runs compared across backends: order 1, order 2 with SSP-RK2, and the default at order 2
+# (MUSCL–Hancock on a wet scene, SSP-RK2 on the wet/dry one)
+RUNS = {"o1": dict(order=1), "o2_ssprk2": dict(order=2, integrator="ssprk2"), "o2": dict(order=2)}
+
+
 def run_scene(name, t_end=0.5, **options):
     import sphsw_ti
     kw = dict(SCENES[name])
@@ -27,4 +32,4 @@ def run_scene(name, t_end=0.5, **options):
     sim.run(t_end)
     st = sim.state()
     return {"h": st["h"], "hu": st["hu"], "steps": st["steps"], "backend": sim.backend,
-            "sweep": sim.sweep, "loop": sim.loop}
+            "sweep": sim.sweep, "loop": sim.loop, "integrator": sim.integrator}

@@ -17,7 +17,7 @@ import sphsw_ti
 from sphsw_ti import lattice
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import SCENES, run_scene  # noqa: E402
+from scenes import RUNS, SCENES, run_scene  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -33,10 +33,17 @@ def test_the_gpu_shaped_sweep_runs_on_vulkan_with_the_cpu_bits(scene, tmp_path_f
                         "apt-get install mesa-vulkan-drivers for a software one")
         assert proc.returncode == 0, proc.stderr[-2000:]
     vk = np.load(out)
-    for order in (1, 2):
-        cpu = run_scene(scene, order=order, sweep="particle", loop="parallel")
+    for label, options in RUNS.items():
+        cpu = run_scene(scene, sweep="particle", loop="parallel", **options)
+        hancock = cpu["integrator"] == "hancock"
         for key in ("h", "hu", "steps"):
-            assert np.array_equal(cpu[key], vk[f"{scene}_o{order}_{key}"]), (scene, order, key)
+            if hancock and key != "steps":
+                # MUSCL–Hancock agrees to round-off, not bit for bit: the first step is the
+                # same bits; from the second (u != 0) the predicted states differ in the last
+                # bit on lavapipe (measured 1.7e-14 after 0.5 s; cause not found)
+                assert np.max(np.abs(cpu[key] - vk[f"{scene}_{label}_{key}"])) <= 1e-12, (scene, label, key)
+            else:
+                assert np.array_equal(cpu[key], vk[f"{scene}_{label}_{key}"]), (scene, label, key)
 
 
 @pytest.mark.parametrize("scene", sorted(SCENES))

@@ -39,9 +39,12 @@ CONFIGS = {
                                      integrator="ssprk3", order=2, limiter="minmod"),
     "o2-hll-wendland3-ssprk2": dict(flux="hll", kernel="wendland_c2", kappa=3.0,
                                     integrator="ssprk2", order=2, limiter="van_albada"),
+    "o2-rusanov-bell2-hancock": dict(flux="rusanov", kernel="bell", kappa=2.0,
+                                     integrator="hancock", order=2, limiter="van_albada"),
 }
-# order 2 costs 3 Newton solves per wet member and pair: two of its configurations run with -m slow
-SLOW = {"o2-rusanov-cubic3-ssprk3", "o2-hll-wendland3-ssprk2"}
+# order 2 costs 3 Newton solves per wet member and pair: three of its configurations run with
+# -m slow (SSP-RK2 at order 2 is the integrator of scenes that start with dry areas)
+SLOW = {"o2-rusanov-cubic3-ssprk3", "o2-hll-wendland3-ssprk2", "o2-hll-bell2-ssprk2"}
 STEPS = 3000
 TOL = 1e-12
 

@@ -48,17 +48,21 @@ def test_each_specialization_gives_the_general_bits(scene, options):
     assert _same_bits(fast, general) and _same_bits(alone, general)
 
 
-def test_a_wet_scene_that_dries_redoes_the_run_on_the_general_path(monkeypatch):
+@pytest.mark.parametrize("integrator", ["ssprk2", "hancock"])
+def test_a_wet_scene_that_dries_redoes_the_run_on_the_general_path(monkeypatch, integrator):
     # A film of 4e-6 (above the shore depth 1.5e-6) runs away from the left wall and thins
     # there to the shore depth; the threshold is lowered so that this scene starts as wet.
+    # (MUSCL-Hancock's first step is twice as long: the film dries in it, and that step is
+    # redone on the general path.)
     monkeypatch.setattr(sphsw_ti.simulation, "WET_FRACTION", 1e-6)
     film = 4e-6
     kw = dict(topography=bump, h0=lambda x: np.where(x > 6.0, 1.5, film),
-              hu0=lambda x: np.where(x > 6.0, 0.0, 5.0 * film))
+              hu0=lambda x: np.where(x > 6.0, 0.0, 5.0 * film), integrator=integrator)
     fast = sphsw_ti.Simulation((0.0, 10.0), 300, bc="wall", **kw)
     assert "wet" in fast.specialized
     fast.run(1.0, max_steps=1)
-    assert "wet" in fast.specialized and fast.state()["h"].min() > 1.5e-6
+    if integrator == "ssprk2":
+        assert "wet" in fast.specialized and fast.state()["h"].min() > 1.5e-6
     fast.run(1.0)
     assert "wet" not in fast.specialized
     general = sphsw_ti.Simulation((0.0, 10.0), 300, bc="wall", specialize=False, **kw)

@@ -51,17 +51,20 @@ def test_issue_spike_49_under_50(options):
     assert np.max(np.abs(st["hu"])) <= 1e-12
 
 
-def test_spike_99_under_100_noise_decays():
+@pytest.mark.parametrize("integrator", ["ssprk2", "hancock"])
+def test_spike_99_under_100_noise_decays(integrator):
+    # MUSCL-Hancock's step is twice SSP-RK2's: measured max|H - mean| 1.5e-10, max|hu| 2.3e-9
+    # at t = 3 (838 steps), against 8.8e-11, 1.1e-9 (1672 steps)
     n = 40
     Z = np.zeros(n)
     Z[20] = 99.0
     rng = np.random.default_rng(0)
     h = 100.0 - Z + 1e-9 * rng.standard_normal(n)
-    sim = sphsw_ti.Simulation((0, 5), n, topography=Z, h0=h)
+    sim = sphsw_ti.Simulation((0, 5), n, topography=Z, h0=h, integrator=integrator)
     sim.run(3.0)
     st = sim.state()
     H = st["h"] + st["Z"]
-    assert st["steps"] >= 1500
+    assert st["steps"] >= (1500 if integrator == "ssprk2" else 750)
     assert np.max(np.abs(H - H.mean())) <= 1e-9
     assert np.max(np.abs(st["hu"])) <= 1e-8
     assert sim.mass_drift() <= 1e-13

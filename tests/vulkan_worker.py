@@ -8,7 +8,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # this checkout's package
 import sphsw_ti  # noqa: E402
-from scenes import SCENES, run_scene  # noqa: E402
+from scenes import RUNS, SCENES, run_scene  # noqa: E402
 
 try:
     sphsw_ti.init("vulkan")
@@ -17,9 +17,9 @@ except ValueError as exc:
     sys.exit(3)
 out = {}
 for name in SCENES:
-    for order in (1, 2):
-        res = run_scene(name, arch="vulkan", order=order)
+    for label, options in RUNS.items():
+        res = run_scene(name, arch="vulkan", **options)
         assert res["backend"] == "vulkan" and res["sweep"] == "particle" and res["loop"] == "parallel", res
         for k in ("h", "hu", "steps"):
-            out[f"{name}_o{order}_{k}"] = res[k]
+            out[f"{name}_{label}_{k}"] = res[k]
 np.savez(sys.argv[1], **out)
