@@ -1,5 +1,6 @@
 """The bench's peer: Clawpack's pyclaw (``pip install ".[compare]"``) on the same problems, with
-the f-wave bathymetry Riemann solvers, wall or user boundary conditions, and quiet Fortran output."""
+the f-wave bathymetry Riemann solvers, wall, transmissive or user boundary conditions, and
+quiet Fortran output."""
 from __future__ import annotations
 
 import contextlib
@@ -7,7 +8,7 @@ import os
 import sys
 import time
 
-from .bench_scenes import PROBLEMS, _case
+from .bench_scenes import PROBLEMS, _case, problem_errors
 from .harness import measure
 
 def peer_available(log_dir=".") -> tuple[bool, str]:
@@ -34,14 +35,16 @@ def _claw_version():
 
 
 # shallow_bathymetry_fwave_1D divides by h: on Thacker's dry bowl it gives NaN after 3 steps
-# (measured, clawpack 5.14), so the dry-state-capable augmented f-wave solver runs that one
-WET_DRY = {"thacker"}
+# (measured, clawpack 5.14), so the dry-state-capable augmented f-wave solver runs that one;
+# it also runs the bottom step (its jump at the step converges to the exact energy-conserving
+# state, issue 11) and LeVeque's perturbation, as tools/fully_well_balanced.py does
+AUGMENTED = {"thacker", "step", "leveque"}
 
 
 def _fwave_solver_name(problem="stoker"):
     from clawpack import riemann
     order = ("sw_aug_1D", "shallow_bathymetry_fwave_1D")
-    for name in (order if problem in WET_DRY else order[::-1]):
+    for name in (order if problem in AUGMENTED else order[::-1]):
         if hasattr(riemann, name):
             return name
     raise RuntimeError("no f-wave bathymetry solver in clawpack.riemann")
@@ -66,6 +69,8 @@ def pyclaw_controller(problem, n, order):
     for side, spec in (("lower", bc[0]), ("upper", bc[1])):
         if spec == "wall":
             getattr(solver, f"bc_{side}")[0] = pyclaw.BC.wall
+        elif spec == "transmissive":
+            getattr(solver, f"bc_{side}")[0] = pyclaw.BC.extrap
         elif spec == "periodic":
             getattr(solver, f"bc_{side}")[0] = pyclaw.BC.periodic
             solver.aux_bc_lower[0] = solver.aux_bc_upper[0] = pyclaw.BC.periodic
@@ -120,9 +125,16 @@ def _quiet_stdout():
         os.close(devnull)
 
 
+def pyclaw_run(problem, n, order):
+    """``(x, h, hu, Z)`` of pyclaw on ``problem`` at its final time, ``n`` cells."""
+    claw = pyclaw_controller(problem, n, order)
+    with _quiet_stdout():
+        claw.run()
+    state = claw.frames[-1].state
+    return (state.grid.x.centers, state.q[0].copy(), state.q[1].copy(), state.aux[0].copy())
+
+
 def pyclaw_point(problem, n, order, *, repeats=3):
-    from .runner import error_norms
-    exact = _case(problem).setup().exact
     holder = {}
 
     def run(_):
@@ -139,7 +151,7 @@ def pyclaw_point(problem, n, order, *, repeats=3):
         xc = frame.state.grid.x.centers
         h = frame.state.q[0, :]
         m0 = claw.frames[0].state.q[0, :].sum()
-        return {**error_norms(h, exact(xc, frame.t)[0]),
+        return {**problem_errors(problem, xc, h, frame.state.aux[0, :], frame.t),
                 "steps": int(getattr(claw.solver, "status", {}).get("numsteps", 0)),
                 "mass_drift": abs(h.sum() - m0) / m0}
     return measure(lambda: None, run, error, repeats=repeats)
