@@ -4,14 +4,23 @@ Everything measured here is wall time on the machine it runs on; nothing is asse
 to CSV files and PNG plots in one folder, and a summary table to the terminal:
 
 - ``work_precision.csv``: L1/L∞ error of ``h`` at the final time against warm wall time, per
-  problem (Stoker dam break, transcritical bump flow, Thacker's bowl), scheme variant and ``n``.
-  ``first_run_s`` is the first run of a configuration (Taichi compiles its kernels then),
-  ``warm_s`` the median of repeated runs of the same built simulation (``reset()`` between),
-  ``jit_s = build_s + first_run_s - warm_s``.
-- ``time_to_accuracy.csv``: the warm time each solver needs for L1(h) = 1e-3 and 1e-4,
-  interpolated log-log between the two sizes that bracket it, and its ratio to Clawpack order
-  2's time on the same problem in the same run. Problems: Stoker's dam break, the smooth
-  periodic wave (``h = 1 + 0.1 sin 2 pi x``, t = 0.05), the transcritical bump, Thacker.
+  problem, scheme variant and ``n``; ``error`` is what the time to accuracy reads: L1(h), but
+  for ``leveque`` the relative L1 error of the perturbation, ``sum |H - H_ref| / sum |H_ref -
+  H0|`` against the cell means of Clawpack order 2 (sw_aug_1D) at n = 12800, computed once per
+  run (without pyclaw: this package's order 2, ``balance="moving"``; the note says which;
+  leveque's ``L1``/``Linf`` are those of ``H`` against it). ``first_run_s`` is the first run of a
+  configuration (Taichi compiles its kernels then), ``warm_s`` the median of repeated runs of
+  the same built simulation (``reset()`` between), ``jit_s = build_s + first_run_s - warm_s``.
+- ``time_to_accuracy.csv``: one row per curve and target: the warm time each solver needs for
+  ``error = target`` (L1(h) = 1e-3 and 1e-4; leveque: 0.1 and 0.03), interpolated log-log
+  between the two sizes that bracket it (``how``), and its ratio to Clawpack order 2's time on
+  the same problem in the same run. Problems (``PROBLEMS``): ``stoker`` (dam break), ``wave``
+  (smooth periodic ``h = 1 + 0.1 sin 2 pi x``, t = 0.05), ``bump`` (transcritical) and
+  ``bump_sub`` (subcritical) bump flows to steady state, ``thacker``, ``step`` (dam break over a
+  bottom step, h 1 | 0.3 over Z 0 | 0.2, walls, t = 1, exact: ``exact.step_dam_break``) and
+  ``leveque`` (LeVeque's small perturbation, t = 0.2; sizes up to 3200). The terminal
+  summary sets the rest and the moving balance (``base``, ``balance=moving``; ``--quick`` runs
+  both) side by side with Clawpack order 2 on bump_sub, bump, stoker, step and leveque.
 - ``throughput.csv``: particle-steps per second against ``n`` for f64/f32, serial/parallel
   time loops and two schemes (``poster``: order 1, kappa 3, forward Euler; ``default``: the
   package defaults); ``memory.csv``: bytes of the solver's Taichi fields per particle.
@@ -25,23 +34,26 @@ to CSV files and PNG plots in one folder, and a summary table to the terminal:
   that allows it, the speed-up, and whether both gave the same bits.
 
 The peer is Clawpack's pyclaw (``pip install -e ".[compare]"``, needs gfortran), classic
-solver at order 1 and 2 with the f-wave bathymetry Riemann solver; without it the peer is
-skipped with a one-line note.
+solver at order 1 and 2 with an f-wave bathymetry Riemann solver (the augmented sw_aug_1D on
+Thacker's dry bowl, the step and LeVeque's problem; shallow_bathymetry_fwave_1D elsewhere);
+without it the peer is skipped with a one-line note.
 
 The pieces: ``bench_scenes.py`` (problems, baseline, throughput and skip scenes), ``harness.py``
 (timing, CSV, time to accuracy), ``peer.py`` (pyclaw), ``bench_plots.py``; this module drives them.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from .bench_plots import plot_throughput, plot_work_precision
-from .bench_scenes import (BASELINE, POSTER, PROBLEMS, THROUGHPUT_SCHEMES, _case,
-                           _throughput_steps, frame_rate_point, loop_crossover, skip_point,
+from .bench_scenes import (BASELINE, LEVEQUE_REFERENCE_N, POSTER, PROBLEMS, THROUGHPUT_SCHEMES,
+                           _case, _throughput_steps, error_measure, frame_rate_point,
+                           leveque_reference, loop_crossover, problem_errors, skip_point,
                            skip_scenes, throughput_point)
-from .harness import (TARGETS, Progress, _fmt, accuracy_table, measure, time_to_accuracy,
-                      tta_key, write_csv)  # noqa: F401 (time_to_accuracy: re-exported)
-from .options import Options
+from .harness import (Progress, _fmt, accuracy_table, is_peer_base, measure, time_to_accuracy,
+                      timed, write_csv)  # noqa: F401 (time_to_accuracy: re-exported)
+from .options import BALANCES, Options
 from .peer import _fwave_solver_name, peer_available, pyclaw_point
 
 # one axis changed at a time from the baseline; an axis whose keyword the installed
@@ -54,7 +66,8 @@ QUICK_AXES = (("integrator", ("ssprk3",)), ("dtype", ("f32",)))
 SIZES = (100, 200, 400, 800, 1600, 3200, 6400, 12800)
 QUICK_SIZES = (100, 200, 400, 800)
 # the smooth wave reaches 1e-4 near n = 50: its curves start coarser
-PROBLEM_SIZES = {"wave": (16, 32, 64, 128, 256, 512, 1024)}
+PROBLEM_SIZES = {"wave": (16, 32, 64, 128, 256, 512, 1024),
+                 "leveque": (100, 200, 400, 800, 1600, 3200)}    # its reference: n = 12800
 QUICK_PROBLEM_SIZES = {"wave": (16, 32, 64, 128)}
 THROUGHPUT_SIZES = (1_000, 10_000, 100_000, 1_000_000, 10_000_000)
 CROSSOVER_SIZES = (5_000, 10_000, 20_000, 40_000, 80_000)
@@ -62,10 +75,14 @@ PROFILE_SIZES = (1_000, 10_000, 1_000_000)
 QUICK_PROFILE_SIZES = (1_000, 10_000)
 FRAME_RATE_N = 20_000
 
-WP_COLUMNS = ["solver", "variant", "problem", "n", "L1", "Linf", "steps", "warm_s", "first_run_s",
-              "build_s", "jit_s", "repeats", "mass_drift", "status"]
-TTA_COLUMNS = ["problem", "solver", "variant"] + [tta_key(t, w) for t in TARGETS
-                                                   for w in ("time", "how", "ratio")]
+WP_COLUMNS = ["solver", "variant", "problem", "n", "L1", "Linf", "error", "steps", "warm_s",
+              "first_run_s", "build_s", "jit_s", "repeats", "mass_drift", "status"]
+TTA_COLUMNS = ["problem", "solver", "variant", "error", "target", "time_s", "how",
+               "ratio_to_pyclaw2"]
+# LeVeque's error is against a reference at 12800 cells: sizes above a quarter of it are dropped
+MAX_SIZE = {"leveque": LEVEQUE_REFERENCE_N // 4}
+# the problems whose time to accuracy the summary shows for both balances beside Clawpack's
+BALANCE_PROBLEMS = ("bump_sub", "bump", "stoker", "step", "leveque")
 TP_COLUMNS = ["arch", "scheme", "dtype", "loop", "n", "steps", "warm_s", "first_run_s",
               "particle_steps_per_s", "status"]
 SKIP_COLUMNS = ["skip", "scene", "n", "loop", "steps", "general_s", "specialized_s", "speedup",
@@ -83,21 +100,22 @@ def variants(quick=False) -> list[tuple[str, dict]]:
     """``(name, Simulation keywords)``: the baseline, then one axis changed at a time."""
     available = set(Options.names())
     out = [("base", dict(BASELINE)), ("poster", {**BASELINE, **POSTER})]
-    for key, values in (QUICK_AXES if quick else AXES):
+    axes = QUICK_AXES if quick else AXES
+    if quick:    # the balance summary needs both balances, quick or not
+        axes += (("balance", tuple(b for b in BALANCES if b != Options().balance)),)
+    for key, values in axes:
         if key not in available:
             continue
         for value in values:
-            out.append((f"{key}={value}", {**BASELINE, key: value}))
+            if f"{key}={value}" not in dict(out):
+                out.append((f"{key}={value}", {**BASELINE, key: value}))
     return out
 
 
 
 # ----------------------------------------------------------------------------- sphsw_ti
 def sphsw_point(problem, n, options, *, repeats=3):
-    from .runner import error_norms
-    case = _case(problem)
-    case = case.with_options(**options)
-    exact = case.setup().exact
+    case = _case(problem).with_options(**options)
 
     def run(sim):
         sim.reset()
@@ -105,8 +123,8 @@ def sphsw_point(problem, n, options, *, repeats=3):
 
     def error(sim):
         st = sim.state()
-        return {**error_norms(st["h"], exact(st["x"], st["t"])[0]), "steps": st["steps"],
-                "mass_drift": sim.mass_drift()}
+        return {**problem_errors(problem, st["x"], st["h"], st["Z"], st["t"]),
+                "steps": st["steps"], "mass_drift": sim.mass_drift()}
     return measure(lambda: case.simulation(n), run, error, repeats=repeats)
 
 
@@ -156,8 +174,9 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
         if p not in PROBLEMS:
             raise ValueError(f"problem must be one of {sorted(PROBLEMS)}, got {p!r}")
     size_table = QUICK_PROBLEM_SIZES if quick else PROBLEM_SIZES
-    problem_sizes = {p: list(sizes or size_table.get(p) or (QUICK_SIZES if quick else SIZES))
-                     for p in problems}
+    default_sizes = QUICK_SIZES if quick else SIZES
+    problem_sizes = {p: [n for n in (sizes or size_table.get(p) or default_sizes)
+                         if n <= MAX_SIZE.get(p, n)] for p in problems}
     crossover = throughput if crossover is None else crossover
     frame_rate = throughput if frame_rate is None else frame_rate
     profile = throughput if profile is None else profile
@@ -183,10 +202,15 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
     skip_cfg = [(sk, n, "serial" if n < SERIAL_BELOW else "parallel") for sk in skip_scenes()
                 for n in (skip_sizes or SKIP_SIZES)] if skips else []
     total = (sum((len(var) + len(peers)) * len(problem_sizes[p]) for p in problems)
-             + len(tp_cfg) * len(tp_sizes) + len(skip_cfg)
+             + len(tp_cfg) * len(tp_sizes) + len(skip_cfg) + ("leveque" in problems)
              + bool(crossover) + bool(frame_rate) + bool(profile))
     prog = Progress(total, enabled=progress)
 
+    if "leveque" in problems:
+        prog.step("leveque reference")
+        ref_s, ref = timed(leveque_reference)
+        notes.append(f"leveque: error = {error_measure('leveque')[0]}; the reference: "
+                     f"{ref['solver']} ({ref_s:.1f} s, once in this run)")
     wp = []
     for problem in problems:
         for name, opts in var:
@@ -240,7 +264,7 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
         prog.step("profile by phase")
         prof = profile_rows(QUICK_PROFILE_SIZES if quick else PROFILE_SIZES)
     prog.done()
-    acc = accuracy_table(wp)
+    acc = accuracy_table(wp, error_measure)
     files = []
     for name, cols, rows in (("work_precision.csv", WP_COLUMNS, wp),
                              ("time_to_accuracy.csv", TTA_COLUMNS, acc),
@@ -261,10 +285,48 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
         files.append(plot_throughput(tp, out))
     result = {"work_precision": wp, "accuracy": acc, "throughput": tp, "memory": mem,
               "skips": sk, "crossover": cross, "frame_rate": fps, "profile": prof,
-              "files": files, "notes": notes}
+              "files": files, "notes": notes,
+              "balances": {name: opts.get("balance", Options().balance) for name, opts in var}}
     if echo:
         echo(summary(result))
     return result
+
+
+BALANCE_COLUMNS = ["problem", "target", "rest_s", "moving_s", "pyclaw2_s", "rest/pyclaw2",
+                   "moving/pyclaw2", "moving/rest"]
+
+
+def balance_table(accuracy, balances) -> list[dict]:
+    """Per problem of ``BALANCE_PROBLEMS`` and target: the time to accuracy of the rest and the
+    moving balance (``base`` or ``balance=B``, whichever has balance B; ``balances``: variant ->
+    its balance), of Clawpack order 2, and their ratios; rows only where a balance was run."""
+    def pick(balance):
+        return next((v for v in ("base", f"balance={balance}") if balances.get(v) == balance), None)
+    names = {"rest": pick("rest"), "moving": pick("moving")}
+    times, hows = {}, {}
+    for r in accuracy:
+        ours = r["solver"] == "sphsw_ti"
+        who = "pyclaw2" if is_peer_base(r) else next(
+            (b for b, v in names.items() if ours and r["variant"] == v), None)
+        if who:
+            times[(r["problem"], r["target"], who)] = r["time_s"]
+            hows[(r["problem"], r["target"], who)] = r["how"]
+    rows = []
+    for problem in BALANCE_PROBLEMS:
+        _, targets = error_measure(problem)
+        for target in targets:
+            t = {w: times.get((problem, target, w), math.nan) for w in ("rest", "moving", "pyclaw2")}
+            if not any((problem, target, w) in times for w in ("rest", "moving")):
+                continue
+            row = {"problem": problem, "target": f"{target:g}"}
+            for w in ("rest", "moving", "pyclaw2"):
+                star = "*" if hows.get((problem, target, w)) == "extrapolated" else ""
+                row[f"{w}_s"] = f"{t[w]:.3g}{star}" if math.isfinite(t[w]) else "-"
+            for a, b in (("rest", "pyclaw2"), ("moving", "pyclaw2"), ("moving", "rest")):
+                ratio = t[a] / t[b] if math.isfinite(t[a]) and math.isfinite(t[b]) else math.nan
+                row[f"{a}/{b}"] = f"{ratio:.3g}" if math.isfinite(ratio) else "-"
+            rows.append(row)
+    return rows
 
 
 def _table(columns, rows):
@@ -279,13 +341,21 @@ def _table(columns, rows):
 def summary(result) -> str:
     parts = [f"note: {n}" for n in result["notes"]]
     if result["work_precision"]:
-        parts += ["", "work-precision (L1 of h at t_end; warm = median warm run; jit = compile)",
-                  _table(["problem", "solver", "variant", "n", "L1", "warm_s", "jit_s", "status"],
+        parts += ["", "work-precision (L1 of h at t_end; error: L1(h), leveque's the relative "
+                  "error of the perturbation; warm = median warm run; jit = compile)",
+                  _table(["problem", "solver", "variant", "n", "L1", "error", "warm_s", "jit_s",
+                          "status"],
                          result["work_precision"])]
     if result["accuracy"]:
-        parts += ["", "time to L1(h) = " + ", ".join(f"{t:g}" for t in TARGETS)
-                  + " (ratio = time / Clawpack order 2's, same run)",
-                  _table(TTA_COLUMNS, result["accuracy"])]
+        parts += ["", "time to accuracy: warm time to error = target (ratio = time / Clawpack "
+                  "order 2's, same run)",
+                  _table([c for c in TTA_COLUMNS if c != "error"], result["accuracy"])]
+        balance = balance_table(result["accuracy"], result.get("balances", {}))
+        if balance:
+            parts += ["", "rest against moving balance: time to accuracy [s] and ratio to "
+                      "Clawpack order 2 (* extrapolated beyond the measured sizes; leveque: "
+                      "relative error of the perturbation, others L1(h))",
+                      _table(BALANCE_COLUMNS, balance)]
     if result["throughput"]:
         parts += ["", "throughput", _table(["arch", "scheme", "dtype", "loop", "n", "steps",
                                             "warm_s", "particle_steps_per_s", "status"],

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .bench_scenes import PROBLEMS
-from .harness import TARGETS, _curves
+from .bench_scenes import PROBLEMS, error_measure
+from .harness import _curves
 
 def plot_work_precision(rows, out: Path) -> list[Path]:
     import matplotlib
@@ -20,10 +20,11 @@ def plot_work_precision(rows, out: Path) -> list[Path]:
             t, e = zip(*pts)
             style = "--" if solver != "sphsw_ti" else "-"
             ax.loglog(t, e, style, marker="o", ms=3, label=f"{solver} {variant}")
-        for target in TARGETS:
+        label, targets = error_measure(problem)
+        for target in targets:
             ax.axhline(target, color="grey", lw=0.8, ls=":")
         ax.set_xlabel("warm wall time [s]")
-        ax.set_ylabel("L1(h)")
+        ax.set_ylabel(label)
         ax.set_title(f"work–precision: {PROBLEMS[problem]}")
         ax.legend(fontsize=7)
         fig.tight_layout()

@@ -108,7 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", default="bench_out", help="output folder (default: bench_out)")
     bench.add_argument("--quick", action="store_true",
                        help="fewer sizes and variants, throughput up to n = 1e6")
-    bench.add_argument("--problems", nargs="+", metavar="P", help="stoker, bump, thacker")
+    bench.add_argument("--problems", nargs="+", metavar="P",
+                       help="stoker, wave, bump, bump_sub, thacker, step, leveque")
     bench.add_argument("--sizes", type=_positive_int, nargs="+", metavar="N",
                        help="work-precision sizes (default 100 .. 6400)")
     bench.add_argument("--variants", nargs="+", metavar="V",

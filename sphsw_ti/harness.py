@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 TARGET_L1 = 1e-3
-TARGETS = (1e-3, 1e-4)       # the accuracies the time-to-accuracy table reports
+TARGETS = (1e-3, 1e-4)       # the L1(h) the time to accuracy reports (another measure: measure_of)
 PEER_BASE = ("pyclaw", "order=2")    # the ratios are to Clawpack's second-order solver
 
 
@@ -77,7 +77,7 @@ def _run_time(run, obj):
 
 
 def time_to_accuracy(points, target=TARGET_L1):
-    """``(time, how)`` to reach L1 = target from ``[(warm_s, L1)]`` ordered by n: log-log
+    """``(time, how)`` to reach error = target from ``[(warm_s, error)]`` ordered by n: log-log
     interpolation between the sizes that bracket it, else extrapolation from the last two."""
     pts = [(t, e) for t, e in points if t > 0 and e > 0 and math.isfinite(e)]
     for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
@@ -95,33 +95,36 @@ def time_to_accuracy(points, target=TARGET_L1):
 
 
 def _curves(rows):
-    """``{(problem, solver, variant): [(warm_s, L1)]}`` over the measured rows, by n."""
+    """``{(problem, solver, variant): [(warm_s, error)]}`` over the measured rows, by n."""
     out = {}
     for r in sorted(rows, key=lambda r: r["n"]):
         if r["status"] == "ok":
-            out.setdefault((r["problem"], r["solver"], r["variant"]), []).append((r["warm_s"], r["L1"]))
+            out.setdefault((r["problem"], r["solver"], r["variant"]), []).append((r["warm_s"], r["error"]))
     return out
 
 
-def tta_key(target, what="time"):
-    """Column name of the time (``what="time"``), ``how`` or ``ratio`` at one target."""
-    return {"time": f"time_to_L1_{target:g}_s", "how": f"how_{target:g}",
-            "ratio": f"ratio_to_pyclaw2_{target:g}"}[what]
+def l1_measure(problem):
+    """The default error measure of a problem: ``("L1(h)", TARGETS)``."""
+    return "L1(h)", TARGETS
 
 
-def accuracy_table(rows, targets=TARGETS):
-    """Per curve: the warm time to each target L1(h) and its ratio to Clawpack order 2's time
-    on the same problem, measured in the same run (NaN without the peer)."""
+def is_peer_base(row):
+    return row["solver"] == PEER_BASE[0] and row["variant"].startswith(PEER_BASE[1])
+
+
+def accuracy_table(rows, measure_of=l1_measure):
+    """One row per curve and target: the warm time to ``error = target`` and its ratio to
+    Clawpack order 2's time on the same problem, measured in the same run (NaN without the
+    peer). ``measure_of(problem) -> (label, targets)`` names each problem's error column."""
     table = []
     for (problem, solver, variant), pts in _curves(rows).items():
-        row = {"problem": problem, "solver": solver, "variant": variant}
+        label, targets = measure_of(problem)
         for target in targets:
-            row[tta_key(target)], row[tta_key(target, "how")] = time_to_accuracy(pts, target)
-        table.append(row)
-    for target in targets:
-        peer = {r["problem"]: r[tta_key(target)] for r in table
-                if r["solver"] == PEER_BASE[0] and r["variant"].startswith(PEER_BASE[1])}
-        for r in table:
-            b = peer.get(r["problem"], math.nan)
-            r[tta_key(target, "ratio")] = r[tta_key(target)] / b if b and math.isfinite(b) else math.nan
+            time_s, how = time_to_accuracy(pts, target)
+            table.append({"problem": problem, "solver": solver, "variant": variant,
+                          "error": label, "target": target, "time_s": time_s, "how": how})
+    peer = {(r["problem"], r["target"]): r["time_s"] for r in table if is_peer_base(r)}
+    for r in table:
+        b = peer.get((r["problem"], r["target"]), math.nan)
+        r["ratio_to_pyclaw2"] = r["time_s"] / b if b and math.isfinite(b) else math.nan
     return table
