@@ -53,28 +53,33 @@ def test_bench_smoke(tmp_path, monkeypatch):
     assert per["f64"] == pytest.approx(24.0, rel=0.05) and per["f32"] == pytest.approx(12.0, rel=0.05)
     assert (tmp_path / "work_precision_stoker.png").stat().st_size > 0
     assert (tmp_path / "throughput.png").stat().st_size > 0
-    assert "time to L1" in bench.summary(result)
+    assert "time to accuracy" in bench.summary(result)
     tta = read(tmp_path / "time_to_accuracy.csv")
     assert list(tta[0]) == bench.TTA_COLUMNS
-    assert float(tta[0]["time_to_L1_0.001_s"]) > 0.0     # 6.0e-3 -> 3.05e-3: extrapolated
+    assert [(r["error"], float(r["target"])) for r in tta] == [("L1(h)", 1e-3), ("L1(h)", 1e-4)]
+    assert float(tta[0]["time_s"]) > 0.0 and tta[0]["how"] == "extrapolated"   # 6.0e-3 -> 3.05e-3
 
 
 def test_accuracy_table_ratios_are_to_clawpack_order_2_per_target():
     """Times interpolated log-log per target, divided by Clawpack order 2's on the same problem."""
-    rows = [{"problem": "p", "solver": s, "variant": v, "n": n, "warm_s": t, "L1": e,
+    rows = [{"problem": "p", "solver": s, "variant": v, "n": n, "warm_s": t, "error": e,
              "status": "ok"}
             for s, v, pts in (("sphsw_ti", "base", [(1.0, 1e-2), (100.0, 1e-4)]),
                               ("pyclaw", "order=2 f-wave", [(2.0, 1e-2), (20.0, 1e-4)]),
                               ("pyclaw", "order=1 f-wave", [(1.0, 1e-1), (10.0, 1e-2)]))
             for n, (t, e) in zip((100, 200), pts)]
-    table = {(r["solver"], r["variant"]): r for r in bench.accuracy_table(rows)}
-    ours = table[("sphsw_ti", "base")]
-    assert ours["time_to_L1_0.001_s"] == pytest.approx(10.0)
-    assert ours["time_to_L1_0.0001_s"] == pytest.approx(100.0)
+    table = {(r["solver"], r["variant"], r["target"]): r for r in bench.accuracy_table(rows)}
+    assert table[("sphsw_ti", "base", 1e-3)]["time_s"] == pytest.approx(10.0)
+    assert table[("sphsw_ti", "base", 1e-4)]["time_s"] == pytest.approx(100.0)
     # Clawpack order 2: 1e-3 at sqrt(2 * 20) s, 1e-4 at 20 s
-    assert ours["ratio_to_pyclaw2_0.001"] == pytest.approx(10.0 / 40.0 ** 0.5)
-    assert ours["ratio_to_pyclaw2_0.0001"] == pytest.approx(5.0)
-    assert table[("pyclaw", "order=2 f-wave")]["ratio_to_pyclaw2_0.001"] == pytest.approx(1.0)
+    assert table[("sphsw_ti", "base", 1e-3)]["ratio_to_pyclaw2"] == pytest.approx(10.0 / 40.0 ** 0.5)
+    assert table[("sphsw_ti", "base", 1e-4)]["ratio_to_pyclaw2"] == pytest.approx(5.0)
+    assert table[("pyclaw", "order=2 f-wave", 1e-3)]["ratio_to_pyclaw2"] == pytest.approx(1.0)
+    # per-problem targets: measure_of names each problem's error and targets
+    table = bench.accuracy_table(rows, lambda problem: ("relative", (0.01, 1e-3)))
+    assert {(r["error"], r["target"]) for r in table} == {("relative", 0.01), ("relative", 1e-3)}
+    base = {r["target"]: r["time_s"] for r in table if r["variant"] == "base"}
+    assert base[0.01] == pytest.approx(1.0) and base[1e-3] == pytest.approx(10.0)
 
 
 def test_time_to_accuracy_interpolates_log_log():
@@ -112,3 +117,100 @@ def test_frame_rate_point_parses_the_live_view_bench(ggui):
     row = bench_scenes.frame_rate_point(200, frames=5)
     assert row["status"] == "ok", row
     assert row["fps"] > 0 and row["steps_per_frame"] >= 1 and row["steps_per_s"] > 0
+
+
+# ----------------------------------------------------------------------------- issue 11's problems
+def _claw():
+    from sphsw_ti.peer import peer_available
+    return peer_available(".")[0]
+
+
+def test_quick_variants_hold_both_balances():
+    names = [name for name, _ in bench.variants(quick=True)]
+    assert "base" in names and "balance=moving" in names and len(set(names)) == len(names)
+
+
+def test_cell_means_are_block_means_and_keep_the_integral():
+    rng = np.random.default_rng(11)
+    v = rng.random(120)
+    assert np.allclose(bench_scenes.cell_means(v, (0.0, 2.0), 30), v.reshape(30, 4).mean(axis=1))
+    m = bench_scenes.cell_means(v, (0.0, 2.0), 7)            # 7 does not divide 120
+    assert m.sum() * 2.0 / 7 == pytest.approx(v.sum() * 2.0 / 120, rel=1e-13)
+    assert v.min() <= m.min() and m.max() <= v.max()
+
+
+def test_leveque_error_is_zero_on_its_reference_and_relative_to_the_perturbation(monkeypatch):
+    monkeypatch.setattr(bench_scenes, "LEVEQUE_REFERENCE_N", 400)   # cheap; the bench's is 12800
+    monkeypatch.setattr(bench_scenes, "_leveque_reference", {})
+    ref = bench_scenes.leveque_reference()
+    assert ref["n"] == 400 and ref["solver"].startswith("pyclaw" if _claw() else "sphsw_ti")
+    H0 = bench_scenes._case("leveque").parameters["H0"]
+    for n in (400, 100):
+        x = (np.arange(n) + 0.5) * 2.0 / n
+        Href = ref["H"].reshape(n, -1).mean(axis=1)
+        assert bench_scenes.leveque_errors(x, Href)["error"] == pytest.approx(0.0, abs=1e-12)
+        dH = 1e-4 * np.random.default_rng(n).standard_normal(n)
+        got = bench_scenes.leveque_errors(x, Href + dH)
+        assert got["error"] == pytest.approx(np.abs(dH).sum() / np.abs(Href - H0).sum(), rel=1e-9)
+        assert got["L1"] == pytest.approx(np.abs(dH).mean(), rel=1e-9)
+    # the hump where it started (t = 0) is far from the two waves of t = 0.2: error > 1
+    setup = bench_scenes._case("leveque").setup()
+    H_start = setup.h0(x) + setup.topography(x)
+    assert bench_scenes.problem_errors("leveque", x, setup.h0(x), setup.topography(x), 0.2)["error"] > 1.0
+    with pytest.raises(ValueError, match="centres"):
+        bench_scenes.leveque_errors(x + 0.001, H_start)
+
+
+def test_step_error_is_against_the_exact_step_solution():
+    from sphsw_ti import exact
+    case = bench_scenes._case("step")
+    setup, x = case.setup(), np.linspace(-4.99, 4.99, 500)
+    assert np.array_equal(setup.topography(x), np.where(x >= 0.0, 0.2, 0.0))
+    assert np.array_equal(setup.h0(x), np.where(x >= 0.0, 0.3, 1.0))
+    h = exact.step_dam_break(x, 1.0, 1.0, 0.3, 0.2)[0]
+    assert bench_scenes.problem_errors("step", x, h, setup.topography(x), 1.0)["L1"] == 0.0
+    # the flat dam break of the same depths is not the step's solution
+    flat = exact.dam_break(x, 1.0, 1.0, 0.3, 0.0)[0]
+    err = bench_scenes.problem_errors("step", x, flat, setup.topography(x), 1.0)
+    assert err["L1"] > 1e-2 and err["error"] == err["L1"]
+
+
+def test_peer_solvers_augmented_on_the_step_unchanged_elsewhere():
+    if not _claw():
+        pytest.skip("clawpack not installed")
+    from sphsw_ti.peer import _fwave_solver_name
+    names = {p: _fwave_solver_name(p) for p in bench.PROBLEMS}
+    assert names == {"stoker": "shallow_bathymetry_fwave_1D", "wave": "shallow_bathymetry_fwave_1D",
+                     "bump": "shallow_bathymetry_fwave_1D", "bump_sub": "shallow_bathymetry_fwave_1D",
+                     "thacker": "sw_aug_1D", "step": "sw_aug_1D", "leveque": "sw_aug_1D"}
+
+
+def test_quick_bench_on_the_step_and_leveque_sets_both_balances_beside_clawpack(tmp_path, monkeypatch):
+    monkeypatch.setattr(bench_scenes, "LEVEQUE_REFERENCE_N", 800)
+    monkeypatch.setattr(bench_scenes, "_leveque_reference", {})
+    # order 1, forward Euler: the same plumbing at a quarter of order 2's compile time
+    monkeypatch.setattr(bench, "BASELINE", {**bench.BASELINE, "order": 1, "integrator": "euler"})
+    result = bench.run_bench(tmp_path, quick=True, problems=["step", "leveque"], sizes=[40, 80],
+                             variant_names=["base", "balance=moving"], throughput=False,
+                             skips=False, repeats=1, echo=None, progress=False)
+    rows = read(tmp_path / "work_precision.csv")
+    assert list(rows[0]) == bench.WP_COLUMNS and all(r["status"] == "ok" for r in rows)
+    solvers = {(r["problem"], r["solver"], r["variant"].split()[0]) for r in rows}
+    expected = {(p, "sphsw_ti", v) for p in ("step", "leveque") for v in ("base", "balance=moving")}
+    if _claw():
+        expected |= {(p, "pyclaw", f"order={o}") for p in ("step", "leveque") for o in (1, 2)}
+    assert solvers == expected
+    for r in rows:
+        L1, error = float(r["L1"]), float(r["error"])
+        if r["problem"] == "step":
+            assert error == L1 and 1e-4 < L1 < 0.1, r
+        else:       # relative to a perturbation of 0.01: far above L1(H)
+            assert 0.0 < L1 < error < 2.0, r
+    table = {(r["problem"], r["target"]): r for r in bench.balance_table(result["accuracy"],
+                                                                         result["balances"])}
+    assert set(table) == {("step", "0.001"), ("step", "0.0001"), ("leveque", "0.1"),
+                          ("leveque", "0.03")}
+    for r in table.values():
+        assert r["rest_s"] != "-" and r["moving_s"] != "-", r
+        assert (r["pyclaw2_s"] != "-") == _claw(), r
+    assert "rest against moving balance" in bench.summary(result)
