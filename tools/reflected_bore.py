@@ -2,6 +2,7 @@
 
     PYTHONPATH=. python tools/reflected_bore.py [--balances rest,moving] [--orders 2,1]
         [--ns 400,800,1600,3200] [--n-ref 12800] [--limiter mc] [--t 2.5] [--clawpack]
+        [--option NAME=VALUE ...]
     PYTHONPATH=. python tools/reflected_bore.py --energy [--balances ...] [--orders ...] [--ns ...]
 
 Scene (``scene()``): domain [0, 10], walls, water at rest h = 1 on x < 3, dry elsewhere, bed
@@ -30,6 +31,7 @@ bore jump is inside). Printed per balance, order and n:
 ``--energy`` prints only the total energy ``E(t)/E(0)`` at t = 0.5, 1, ..., 3 per run.
 """
 import argparse
+import ast
 
 import numpy as np
 
@@ -136,7 +138,17 @@ def main():
     ap.add_argument("--t", type=float, default=T_END)
     ap.add_argument("--clawpack", action="store_true")
     ap.add_argument("--energy", action="store_true", help="only E(t)/E(0), t = 0.5 ... 3")
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                    help="another Options field for every run and the reference (flux=rusanov, "
+                         "cfl=0.45, banks=False, ...)")
     a = ap.parse_args()
+    extra = {}
+    for item in a.option:
+        name, _, value = item.partition("=")
+        try:
+            extra[name] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            extra[name] = value
     sphsw_ti.init("cpu")
     ns = [int(v) for v in a.ns.split(",")]
     if a.energy:
@@ -144,15 +156,15 @@ def main():
         for bal in a.balances.split(","):
             for order in (int(v) for v in a.orders.split(",")):
                 for n in ns:
-                    e = energy_history(n, times, balance=bal, order=order, limiter=a.limiter)
+                    e = energy_history(n, times, balance=bal, order=order, limiter=a.limiter, **extra)
                     print(f"balance={bal} order={order} n={n}: E/E0 at t = 0.5 ... 3: "
                           + " ".join(f"{v:.4f}" for v in e), flush=True)
         return
     claw = clawpack_reference(a.n_ref, a.t) if a.clawpack else None
-    x_r, H_r, h_r = scene(a.n_ref, a.t, balance="rest", order=2, limiter=a.limiter)
+    x_r, H_r, h_r = scene(a.n_ref, a.t, balance="rest", order=2, limiter=a.limiter, **extra)
     part = reflected_part(x_r, H_r, h_r)
     xb, xs = front_and_shore(x_r, H_r, h_r)
-    print(f"reference balance=rest order 2 limiter={a.limiter} n={a.n_ref} t={a.t}: front "
+    print(f"reference balance=rest order 2 limiter={a.limiter} {extra} n={a.n_ref} t={a.t}: front "
           f"{xb:.4f}, shoreline {xs:.4f}, reflected part [{part[0]:.4f}, {part[1]:.4f}], "
           f"TV {total_variation(x_r, H_r, part):.4f}", flush=True)
     if claw is not None:
@@ -162,7 +174,8 @@ def main():
     for bal in a.balances.split(","):
         for order in (int(v) for v in a.orders.split(",")):
             for n in ns:
-                r = measure(n, (x_r, H_r), part, balance=bal, order=order, limiter=a.limiter)
+                r = measure(n, (x_r, H_r), part, balance=bal, order=order, limiter=a.limiter,
+                            **extra)
                 txt = l1 = ""
                 if claw is not None:
                     tv_c = total_variation(block_mean(claw[0], n), block_mean(claw[1], n), part)
