@@ -59,10 +59,10 @@ from .peer import _fwave_solver_name, peer_available, pyclaw_point
 # one axis changed at a time from the baseline; an axis whose keyword the installed
 # Simulation lacks is left out, see variants()
 # (forward Euler only with order 1, the poster variant: order 2 + Euler is unstable)
-AXES = (("integrator", ("ssprk3",)), ("limiter", ("minmod",)),
+AXES = (("integrator", ("ssprk2", "ssprk3")), ("limiter", ("minmod",)),
         ("kernel", ("wendland_c2", "cubic_spline")), ("kappa", (3.0,)),
         ("dtype", ("f32",)), ("flux", ("rusanov",)), ("balance", ("moving",)))
-QUICK_AXES = (("integrator", ("ssprk3",)), ("dtype", ("f32",)))
+QUICK_AXES = (("integrator", ("ssprk2",)), ("dtype", ("f32",)))
 SIZES = (100, 200, 400, 800, 1600, 3200, 6400, 12800)
 QUICK_SIZES = (100, 200, 400, 800)
 # the smooth wave reaches 1e-4 near n = 50: its curves start coarser
