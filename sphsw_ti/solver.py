@@ -105,12 +105,11 @@ def lam_floor(bc, Z_internal, g, series=None, rain_depth=None) -> float:
 def lattice_shape(scheme: Scheme, n: int, dtype: str, table_rows: int = 0) -> dict:
     """What ``lattice.POOL.acquire`` needs for ``scheme`` at ``n`` particles (``table_rows``:
     rows of the boundary time series, 0 without)."""
-    # a predicted update keeps the step's initial state for a rejected attempt: never in place
-    in_place = SWEEP_CLASSES[scheme.sweep].in_place and not scheme.predicted
+    in_place = SWEEP_CLASSES[scheme.sweep].in_place
     stages = len(STAGE_WEIGHTS[scheme.integrator])
     n_chunks = (n + WindowSweep.CHUNK - 1) // WindowSweep.CHUNK
     return dict(n=n, G=scheme.ghost_width, real=REAL[dtype],
-                n_buffers=SSPStepper.buffers_needed(stages, in_place),
+                n_buffers=SSPStepper.buffers_needed(stages, in_place, scheme.predicted),
                 n_chunks=n_chunks, halos=in_place and stages == 1 and n_chunks > 1,
                 table_rows=table_rows)
 

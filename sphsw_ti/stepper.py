@@ -32,6 +32,8 @@ class StageUpdate:
         self.lattice, self.op = lattice, op
         self.real = lattice.real
         self.predicted = op.predicted     # an armed attempt rejects a depth below round-off
+        self.backup = None      # in-place MUSCL–Hancock: the buffer that keeps the state at t
+        self.has_backup = False
         self.sources = sources         # sources.SourceTerms or None (compiled away)
         self.has_sources = sources is not None
 
@@ -64,6 +66,9 @@ class StageUpdate:
         """Writes particle ``i`` of ``dst``; returns its new depth and wave speed (0 unless
         ``track``). Increment form: no systematic mass drift from ``a + (1 - a) != 1``."""
         dt = ti.cast(self.lattice.dt[None], self.real)
+        if ti.static(self.has_backup):            # a rejected attempt restores from it
+            self.backup[0][i] = src_h[i]
+            self.backup[1][i] = src_hu[i]
         h_new = src_h[i] + dt * rate_h
         hu_new = src_hu[i] + dt * rate_hu
         if ti.static(self.has_sources):   # rain, infiltration, implicit friction
@@ -133,8 +138,10 @@ class SSPStepper:
         # the sweep allows it, else through a buffer copied back.
         stages = len(self.stage_weights)
         state, bufs = (lattice.h, lattice.hu), lattice.buffers
-        # a predicted stage keeps the initial state until it is accepted
-        self.copy_back = stages == 1 and (not self.sweep.in_place or self.predicted)
+        # (a predicted stage in place backs the state up as it overwrites it: StageUpdate.backup)
+        self.copy_back = stages == 1 and not self.sweep.in_place
+        if self.predicted and self.sweep.in_place:
+            self.update.backup, self.update.has_backup = bufs[0], True
         self.stage_plan = []
         for s in range(stages):
             src = state if s == 0 else bufs[(s - 1) % len(bufs)]
@@ -144,8 +151,10 @@ class SSPStepper:
                                     not self.copy_back and not self.fixed_step))
 
     @staticmethod
-    def buffers_needed(stages: int, in_place: bool) -> int:
-        return stages - 1 if in_place else max(1, stages - 1)
+    def buffers_needed(stages: int, in_place: bool, predicted: bool = False) -> int:
+        """Stage buffers: one per intermediate stage; one for a stage that cannot update in
+        place, or that is predicted (its copy of the state at ``t``)."""
+        return max(1, stages - 1) if predicted or not in_place else stages - 1
 
     # ---------------------------------------------------------------- pieces of a step
     @ti.func
@@ -253,6 +262,13 @@ class SSPStepper:
                 ti.atomic_max(self.lattice.lam[None], self.op.wave_speed(src_h[i], src_hu[i], self.lattice.Z[i]))
 
     @ti.func
+    def _restore_from(self, src_h: ti.template(), src_hu: ti.template()):
+        """``(h, hu) = src``: a rejected in-place attempt puts the state at ``t`` back."""
+        for i in range(self.n):
+            self.lattice.h[i] = src_h[i]
+            self.lattice.hu[i] = src_hu[i]
+
+    @ti.func
     def _restore(self, dst_h: ti.template(), dst_hu: ti.template()):
         """``dst = (h, hu)``: the last stage of a rejected attempt then rewrites the initial state."""
         for i in range(self.n):
@@ -351,6 +367,9 @@ class SSPStepper:
             if self.lattice.rejected[None] == 1:        # a depth fell below round-off
                 self.lattice.dt_retry[None] = 0.5 * dt
                 self.lattice.dt[None] = 0.0
+                if ti.static(self.update.has_backup):
+                    self._restore_from(self.update.backup[0], self.update.backup[1])
+                    self.lattice.lam[None] = ti.cast(lam, self.real)   # the speed at t
             else:
                 self.lattice.rejected[None] = 0
         if ti.static(self.copy_back):
