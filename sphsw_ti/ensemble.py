@@ -379,7 +379,7 @@ def prepare_member(lay, k, spec, bc_base=None) -> _Member:
     if wet and float(h.min()) <= thresholds["shore_depth"]:     # as Simulation.set_state
         wet = False
     integrator = o.integrator_for(starts_wet)
-    scheme = Scheme(flux=o.flux, limiter=o.limiter_for(integrator), order=o.order, integrator=integrator,
+    scheme = Scheme(flux=o.flux, limiter=o.limiter, order=o.order, integrator=integrator,
                     banks=o.banks, g=o.g, sweep=lay.sweep,
                     coefficients=tuple(lay.gradient.coefficients),
                     bc=(_tabled(left), _tabled(right)),

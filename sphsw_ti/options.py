@@ -133,8 +133,7 @@ class Options:
       2 (MUSCL reconstruction of ``H, u, X`` along each pair with ``limiter``).
     - ``flux``: ``"hll"`` | ``"rusanov"`` | a flux ``ti.func``; ``kernel``: ``"bell"`` |
       ``"wendland_c2"`` | ``"cubic_spline"`` | a ``SmoothingKernel``, smoothing length
-      ``kappa * dx``; ``limiter``: ``"mc"`` | ``"minmod"`` | ``"van_albada"`` | a ``ti.func``
-      | ``"auto"`` (``limiter_for``: van Albada with ``"hancock"``, else MC).
+      ``kappa * dx``; ``limiter``: ``"mc"`` | ``"minmod"`` | ``"van_albada"`` | a ``ti.func``.
     - ``integrator``: ``"euler"`` | ``"ssprk2"`` | ``"ssprk3"`` | ``"hancock"`` (order 2:
       MUSCL–Hancock, one stage from states predicted to ``t + dt/2``, at the first-order bound)
       | ``"auto"`` (``integrator_for``: ``"hancock"`` at order 2 on a scene that starts wet
@@ -162,7 +161,7 @@ class Options:
     kernel: object = "bell"
     kappa: float = 2.0
     order: int = 2
-    limiter: object = "auto"
+    limiter: object = "mc"
     integrator: str = "auto"
     cfl: float = 0.9
     dt: float | None = None
@@ -183,8 +182,7 @@ class Options:
         put("flux", _named_or_object("flux", self.flux, FLUXES, check=callable))
         put("kernel", _named_or_object("kernel", self.kernel, KERNELS,
                                        check=lambda k: isinstance(k, SmoothingKernel)))
-        put("limiter", _named_or_object("limiter", self.limiter, {"auto": None, **LIMITERS},
-                                        check=callable))
+        put("limiter", _named_or_object("limiter", self.limiter, LIMITERS, check=callable))
         if isinstance(self.kappa, bool) or not isinstance(self.kappa, numbers.Real):
             raise ValueError(f"kappa must be a number in (1, 16], got {self.kappa!r}")
         put("kappa", float(self.kappa))
@@ -217,14 +215,6 @@ class Options:
         if self.integrator != "auto":
             return self.integrator
         return "hancock" if self.order == 2 and starts_wet else "ssprk2"
-
-    def limiter_for(self, integrator: str):
-        """The limiter that runs: ``limiter``, or for ``"auto"`` van Albada with MUSCL–Hancock
-        (smooth: with MC, Hancock ends in a limit cycle at the transcritical bump's crest,
-        residual 6e-6 at t = 300, where van Albada reaches 1e-9 at t = 84) and MC otherwise."""
-        if not (isinstance(self.limiter, str) and self.limiter == "auto"):
-            return self.limiter
-        return "van_albada" if integrator == "hancock" else "mc"
 
     @classmethod
     def names(cls) -> tuple:

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from .cases import Case
-from .options import label
 
 # Refused before starting unless forced: more particle-steps than this (estimated from the
 # initial state; about an hour at the 20-25 M particle-steps/s the defaults measured on 2 cores),
@@ -216,7 +215,7 @@ def run_case(case: Case, *, n=None, t_end=None, on_output=None, frames=None, on_
            "errors": errors, "snapshots": snapshots,
            "options": sim.options.to_dict(), "bc": sim.bc_labels,
            "backend": sim.backend, "sweep": sim.sweep, "loop": sim.loop,
-           "integrator": sim.integrator, "limiter": label(sim.limiter),
+           "integrator": sim.integrator,
            "specialized": sim.specialized, "source_volumes": sim.source_volumes()}
     if gauges is not None:
         out["gauges"] = gauges.arrays()

@@ -173,7 +173,6 @@ class Simulation:
         starts_wet = float(h.min()) >= WET_FRACTION * h_scale
         # the integrator that runs (Options.integrator_for: "auto" picks by the initial state)
         self.integrator = options.integrator_for(starts_wet)
-        self.limiter = options.limiter_for(self.integrator)
         if options.order == 2 and self.integrator == "euler":
             warnings.warn("order=2 with integrator='euler' is linearly unstable: on a lake at "
                           "rest 1e-10 noise grows to |hu| ~ 1 in 3000 steps at cfl 0.9 (5e-2 at "
@@ -325,7 +324,7 @@ class Simulation:
 
     def _scheme(self, *, flat, wet) -> Scheme:
         o = self.options
-        return Scheme(flux=o.flux, limiter=self.limiter, order=o.order, integrator=self.integrator,
+        return Scheme(flux=o.flux, limiter=o.limiter, order=o.order, integrator=self.integrator,
                       banks=o.banks, g=o.g, sweep=self.sweep,
                       coefficients=tuple(self.gradient.coefficients), bc=self.bc,
                       flat=flat, wet=wet, fixed_step=self._fixed, source=self._source,

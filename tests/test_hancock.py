@@ -83,8 +83,7 @@ def test_auto_picks_hancock_where_the_scene_starts_wet():
     wet = sphsw_ti.Simulation((0.0, 1.0), 50, h0=1.0)
     dry = sphsw_ti.Simulation((0.0, 1.0), 50, h0=lambda x: np.where(x < 0.5, 1.0, 0.0))
     first = sphsw_ti.Simulation((0.0, 1.0), 50, h0=1.0, order=1)
-    assert (wet.integrator, wet.limiter) == ("hancock", "van_albada")
-    assert (dry.integrator, dry.limiter) == ("ssprk2", "mc")
+    assert wet.integrator == "hancock" and dry.integrator == "ssprk2"
     assert first.integrator == "ssprk2"
     with pytest.raises(ValueError, match="integrator='hancock' needs order=2"):
         sphsw_ti.Simulation((0.0, 1.0), 50, h0=1.0, order=1, integrator="hancock")

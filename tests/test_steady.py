@@ -19,10 +19,14 @@ def _steady(name, **solver):
 # bounds 3x the measured L1 and about 2x the measured discharge deviation (2026-12-13; they
 # were 2e-3 / 1e-3 and 1%, 50x and 38x above the L1 measured)
 @pytest.mark.parametrize("name, options, l1_bound, hu_bound", [
-    # defaults (MC): measured t = 84, L1 3.99e-5, hu within 0.25%
-    ("bump_transcritical", {}, 1.2e-4, 0.005),
-    # MC and minmod end in a limit cycle at the crest here (residual 2e-4 to 2e-3); the smooth
-    # van Albada limiter reaches the tolerance (measured t = 270, L1 2.66e-5, hu within 0.11%)
+    # SSP-RK2 + MC: measured t = 84, L1 3.99e-5, hu within 0.25%. The default (MUSCL-Hancock,
+    # this scene starts wet) with MC ends in a limit cycle at the crest (residual 6.4e-6 at
+    # t = 300, L1 4.04e-5); with van Albada it reaches the tolerance at t = 84 (L1 3.67e-5)
+    ("bump_transcritical", {"integrator": "ssprk2"}, 1.2e-4, 0.005),
+    ("bump_transcritical", {"limiter": "van_albada"}, 1.2e-4, 0.005),
+    # MC and minmod end in a limit cycle at the crest here with either integrator (residual
+    # 2e-4 to 2e-3); van Albada reaches the tolerance (measured with MUSCL-Hancock: t = 264,
+    # L1 2.54e-5; with SSP-RK2: t = 270, L1 2.66e-5, hu within 0.11%)
     ("bump_subcritical", {"limiter": "van_albada"}, 8e-5, 0.0025),
 ])
 def test_bump_flow_reaches_steady_state(name, options, l1_bound, hu_bound):

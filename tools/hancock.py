@@ -42,7 +42,7 @@ def compare_cases(ns=(400, 1600), names=CASES):
         for n in (ns[:1] if name in LONG else ns):
             row = []
             for integ in INTEGRATORS:
-                wall, res = _timed(_case(name).with_options(integrator=integ, limiter="auto"), n,
+                wall, res = _timed(_case(name).with_options(integrator=integ), n,
                                    repeats=3 if n < 1600 else 1)
                 row.append((res["errors"][-1]["L1"], res["steps"], wall))
             (e0, s0, w0), (e1, s1, w1) = row
