@@ -5,7 +5,8 @@
 (``sphsw bench`` prints the same table.)
 The scene is the bench's throughput scene (``bench_scenes.throughput_simulation``: a wet dam
 break over a bump with walls, so the bottom source runs) with the package defaults (order 2,
-SSP-RK2, HLL, MC, window sweep) and its automatic loop (serial below ``SERIAL_BELOW``).
+MUSCL–Hancock on this wet scene, HLL, MC, window sweep) and its automatic loop (serial below
+``SERIAL_BELOW``).
 
 The real stage fuses every phase into one pass with the states in registers; to split it, each
 phase runs here as its own loop over the particles reading its inputs from scratch fields and
@@ -13,6 +14,7 @@ writing its outputs to scratch fields (``phase`` kernels), using the solver's ow
 
 - ``state``: ``state_of`` (``u = hu/h``, ``X = h/H``, ``c = sqrt(g H)``) of every particle;
 - ``slopes``: ``slope_of`` (three limiter calls) from three states;
+- ``predict``: MUSCL–Hancock's predictor (``StageUpdate.predict``; 0 for an SSP integrator);
 - ``pair first order``: ``pair`` of an order-1 operator (HLL, upwind X, tall-bottom bound);
 - ``pair reconstruction``: the order-2 ``pair`` minus the order-1 one (MUSCL midpoint values,
   clipping, two more ``sqrt``);
@@ -20,7 +22,7 @@ writing its outputs to scratch fields (``phase`` kernels), using the solver's ow
 - ``update``: the stage update (blend, clip test) and the new wave speed;
 - ``ghosts``: ``fill_ghosts`` of one stage.
 
-Per step each phase counts twice (two stages). ``step`` is the solver's own step; ``host`` is
+Per step each phase counts once per stage (one for MUSCL–Hancock, two for SSP-RK2). ``step`` is the solver's own step; ``host`` is
 ``Simulation.run`` minus the kernels it launches (the wet scene's host copy, the NaN pass,
 Python). Serial sizes run the phase loops serialized with the repetitions inside one launch,
 parallel sizes one launch per repetition, as the solver itself does.
@@ -49,14 +51,18 @@ class Phases:
         self.n = n
         fb = ti.FieldsBuilder()        # freed by destroy() (plain fields never are)
         self.states = ti.Vector.field(STATE_SIZE, real)
+        self.preds = ti.Vector.field(STATE_SIZE, real)
         self.slopes = ti.Vector.field(SLOPE_SIZE, real)
         self.pairs = ti.Vector.field(PAIR_SIZE, real)
         self.rates = ti.Vector.field(2, real)
         self.out_h, self.out_hu = ti.field(real), ti.field(real)
-        for f in (self.states, self.slopes, self.pairs, self.rates, self.out_h, self.out_hu):
+        for f in (self.states, self.preds, self.slopes, self.pairs, self.rates, self.out_h,
+                  self.out_hu):
             fb.dense(ti.i, n + 2).place(f)
         self._tree = fb.finalize()
         self.serial = sim.loop == "serial"
+        self.stages = len(self.stepper.stage_weights)
+        self.weight = self.stepper.stage_weights[-1]      # the update phase's blend
 
     @ti.func
     def _phase(self, which: ti.template(), i):
@@ -80,9 +86,13 @@ class Phases:
             self.rates[i + 1] = ti.Vector([r_h, r_hu])
         elif ti.static(which == 5):
             h_new, speed = self.stepper.update.apply(lat.h, lat.hu, self.out_h, self.out_hu,
-                                                     0.5, True, i, self.rates[i + 1][0],
+                                                     self.weight, True, i, self.rates[i + 1][0],
                                                      self.rates[i + 1][1])
             ti.atomic_max(lat.lam[None], speed)
+        elif ti.static(which == 7):
+            self.preds[i + 1] = self.stepper.update.predict(
+                i, self.states[i], self.states[i + 1], self.states[i + 2], self.slopes[i + 1],
+                ti.cast(0.01, self.lat.real))
 
     @ti.kernel
     def serial_phase(self, which: ti.template(), reps: ti.i32):
@@ -127,7 +137,7 @@ def per_unit(run, units, rounds=3):
 
 
 NAMES = ("state", "slopes", "pair first order", "pair reconstruction", "finish", "update",
-         "ghosts")
+         "ghosts", "predict")
 
 
 def profile(n, steps=None, dtype="f64"):
@@ -137,7 +147,9 @@ def profile(n, steps=None, dtype="f64"):
     ph = Phases(sim)
     sim.run(1e9, max_steps=steps)            # compile, and a state in motion
     reps = steps
-    per = {name: 2 * ph.time(k, reps) for k, name in enumerate(NAMES)}
+    per = {name: ph.stages * ph.time(k, reps) for k, name in enumerate(NAMES)}
+    if not ph.op.predicted:
+        per["predict"] = 0.0
     per["pair reconstruction"] -= per["pair first order"]
     stepper = ph.stepper
     # the solver's step alone (kernel calls only), then Simulation.run around it
