@@ -219,10 +219,13 @@ class Simulation:
         self._write_tables()
         self.reset()
         if any(s.is_callable for s in series.values()):
-            # the grid of a callable: the first step's dt unless given (boundary.TimeSeries)
+            # the grid of a callable: the first step's dt unless given (boundary.TimeSeries);
+            # half of it for MUSCL–Hancock, which reads the boundary between its steps' ends
             bound = self.dt_bound()
             guess = (options.cfl * bound if math.isfinite(bound)
                      else dx / math.sqrt(options.g * self._h_scale) / self.solver.scheme.abs_sum)
+            if self.solver.scheme.predicted:
+                guess *= 0.5
             given = [s.sample_dt for s in series.values() if s.is_callable and s.sample_dt]
             self._sample_dt = float(min(given)) if given else float(guess)
             self._ensure_window(0.0)

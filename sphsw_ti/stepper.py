@@ -34,6 +34,9 @@ class StageUpdate:
         self.predicted = op.predicted     # an armed attempt rejects a depth below round-off
         self.backup = None      # in-place MUSCL–Hancock: the buffer that keeps the state at t
         self.has_backup = False
+        # the particles it predicts: not an open end's ghosts (they are the boundary's state at
+        # t + dt/2, filled then), set by the stepper
+        self.predict_lo, self.predict_hi = -lattice.G, lattice.n + lattice.G
         self.sources = sources         # sources.SourceTerms or None (compiled away)
         self.has_sources = sources is not None
 
@@ -44,9 +47,11 @@ class StageUpdate:
         particle, the sources over ``dt/2`` (``SourceTerms.local``; a ghost with its edge
         particle's coefficients): friction balances the flux terms on a steady flow, and the
         predicted state must keep that balance, at the open ends too."""
-        out = self.op.predict(prev, state, nxt, slope, f)
+        out = state
+        if m >= self.predict_lo and m < self.predict_hi:
+            out = self.op.predict(prev, state, nxt, slope, f)
         if ti.static(self.has_sources and self.op.predicted):
-            if f != 0.0 and slope[3] == 0.0:
+            if f != 0.0 and slope[3] == 0.0 and m >= self.predict_lo and m < self.predict_hi:
                 half = ti.cast(0.5 * self.lattice.dt[None], self.real)
                 edge = ti.min(ti.max(m, 0), self.lattice.n - 1)
                 hu0 = out[0] * out[2]
@@ -133,6 +138,13 @@ class SSPStepper:
         self.stage_times = [0.0]
         for a in self.stage_weights[:-1]:
             self.stage_times.append((1.0 - a) * (self.stage_times[-1] + 1.0))
+        if self.predicted:
+            # MUSCL–Hancock's pairs read states at t + dt/2: an open end's ghosts are its
+            # boundary state then, not predicted (a wall's or a period's mirror the predicted
+            # interior, so they are predicted like it)
+            self.stage_times = [0.5]
+            self.update.predict_lo = 0 if self.left.is_open else -self.G
+            self.update.predict_hi = self.n if self.right.is_open else self.n + self.G
         # Per stage: (source, destination, in place?, track the wave speed?). Stage s reads the
         # previous stage's output; the last writes the state, in place for forward Euler when
         # the sweep allows it, else through a buffer copied back.

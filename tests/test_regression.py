@@ -13,9 +13,9 @@ of the scheme and say why the numbers moved in the commit.
 
 The switch of the wet cases from SSP-RK2 to MUSCL–Hancock (half the steps, one stage each:
 2-3x less time) moved them at n = 400 (the SSP-RK2 value in the comment): better on stoker
-(-19%), bump_subcritical (-6.5%) and bump_transcritical_shock (-3.2%); **worse** (findings) on
-macdonald_subcritical (+23%) and macdonald_transcritical (+7.0%) (the steady state of a
-one-stage update depends on dt); within 2% on the others.
+(-19%), bump_subcritical (-9.1%) and bump_transcritical_shock (-3.3%); **worse** (a finding) on
+macdonald_transcritical (+6.7%: the steady state of a one-stage update depends on dt); within
+2% on the others.
 """
 import numpy as np
 import pytest
@@ -29,10 +29,10 @@ REL = 0.03
 PINNED_L1 = {
     # 3.155737e-05 before the characteristic open ends (docs/open_boundaries.md), 3.361723e-05
     # with them (6.5% worse, a finding); 3.8% better again with the order-2 continued ghosts
-    "bump_subcritical": 3.023338e-05,     # 3.233943e-05 with SSP-RK2
+    "bump_subcritical": 2.938383e-05,     # 3.233943e-05 with SSP-RK2
     "bump_transcritical": 4.040864e-05,   # 3.985427e-05 with SSP-RK2
     # 3.613605e-04 before the open ends, 3.607438e-04 with them; +0.15% with the continued ghosts
-    "bump_transcritical_shock": 3.496836e-04,     # 3.612893e-04 with SSP-RK2
+    "bump_transcritical_shock": 3.492406e-04,     # 3.612893e-04 with SSP-RK2
     "ritter": 7.878314e-04,
     "stoker": 1.308988e-03,          # 1.616999e-03 with SSP-RK2
     # 1.129544e-04 before the pair-fraction bound over tall bottoms (docs/tall_topography.md):
@@ -43,9 +43,9 @@ PINNED_L1 = {
     # (flat ghosts): 9.249124e-04, 7.485225e-04, 9.534468e-04; the order-2 open ends continue
     # the steady profile (boundary.continue_ghost, docs/open_boundaries.md §9):
     # with SSP-RK2: 1.124662e-05, 1.456206e-05, 4.009362e-04
-    "macdonald_subcritical": 1.382997e-05,
-    "macdonald_supercritical": 1.467675e-05,
-    "macdonald_transcritical": 4.289946e-04,      # mostly the jump
+    "macdonald_subcritical": 1.115085e-05,
+    "macdonald_supercritical": 1.466350e-05,
+    "macdonald_transcritical": 4.276137e-04,      # mostly the jump
     "sampson": 2.521324e-03,        # 2.631085e-03 with the first form of the tall-bottom bound
 }
 LAKE_AT_REST_L1 = 1e-15          # measured 5.3e-17: the lake at rest is kept to round-off
@@ -60,7 +60,7 @@ RAIN_OUTFLOW = 5.014193e-02
 # the river reach has no exact solution: the water in the reach at t_end (m^2, sum h dx)
 # at n = 400 (the case runs n = 2000); 5.864730e+04 frictionless, with Manning n = 0.033 (and its
 # backwater initial surface) the reach holds more water
-RIVER_VOLUME = 8.516216e+04           # 8.516341e+04 with SSP-RK2
+RIVER_VOLUME = 8.516301e+04           # 8.516341e+04 with SSP-RK2
 
 
 def test_every_bundled_case_is_pinned():
