@@ -273,23 +273,49 @@ class PairOperator:
         return x
 
     @ti.func
+    def _head(self, h, q, dz):
+        """``(e, k, ok)`` of the state ``(h, q)`` moved by ``dz`` along its steady state:
+        ``k = q^2 / 2g``, ``e = h + k / h^2 - dz`` (its specific head above the new bottom) and
+        ``ok = 1`` where a state of that head exists there (``k = 0``, or ``e > 1.5 h_c``, i.e.
+        ``4 e^3 > 27 k``: no cube root)."""
+        k = 0.5 * q * q / self.real(self.g_value)
+        e = (h + k / (h * h)) - dz              # h + k/h^2: as _extrapolate writes it
+        ok = 0
+        if k == 0.0 or (e > 0.0 and 4.0 * e * e * e > 27.0 * k):
+            ok = 1
+        return e, k, ok
+
+    @ti.func
     def _carry(self, h, q, dz, sub):
-        """Depth of the state ``(h, q)`` carried by ``dz`` (up if ``dz > 0``) along its own
-        steady state (``q`` and the head ``h + q^2/(2 g h^2) + Z`` kept), on its branch; ``h`` for
-        ``dz = 0``. ``q = 0``: ``max(h - dz, 0)`` (hydrostatic). Where the head does not reach
-        (``e <= 1.5 h_c``, i.e. ``8 e^3 <= 27 q^2 / g``) the critical depth ``h_c``."""
-        g = self.real(self.g_value)
-        k = 0.5 * q * q / g
+        """``(x, ok)``: the depth ``x`` of the state ``(h, q)`` carried by ``dz`` (up if
+        ``dz > 0``) along its own steady state (``q`` and the head ``h + q^2/(2 g h^2) + Z``
+        kept), on its branch; ``h`` for ``dz = 0``; ``q = 0``: ``max(h - dz, 0)``
+        (hydrostatic). ``ok = 0`` where the head does not reach (``_head``; only going up): no
+        steady state through ``(h, q)`` exists at that bottom, and ``x = h`` (not to be used)."""
         x = h
+        ok = 1
         if dz != 0.0:
-            e = (h + k / (h * h)) - dz          # h + k/h^2: as _extrapolate writes it
-            if k == 0.0:
-                x = ti.max(e, 0.0)
-            elif e > 0.0 and 4.0 * e * e * e > 27.0 * k:
-                x = self._depth(k, e, h, sub)
-            else:
-                x = ti.pow(2.0 * k, 1.0 / 3.0)
-        return x
+            e, k, ok = self._head(h, q, dz)
+            if ok == 1:
+                if k == 0.0:
+                    x = ti.max(e, 0.0)
+                else:
+                    x = self._depth(k, e, h, sub)
+        return x, ok
+
+    @ti.func
+    def _energy_fix(self, h, q, h_s, u_s, F_h, F_q):
+        """The momentum term that gives a member ``U = (h, q)`` carried along its steady state to
+        ``U* = (h_s, q)`` the energy exchange of the hydrostatic reconstruction
+        (docs/fully_well_balanced.md §2c): ``delta = r ((F^q - f^q(U*)) - (u + u*) (F^h - q))``,
+        ``r = h / h* - 1 = (u* - u) / u``, so that ``v(U) . (F^h, Phi) = v*(U*) . F + psi(U) -
+        psi(U*)`` with the entropy variables ``v = (g (h + Z) - u^2 / 2, u)``, ``psi = g h q / 2``.
+        Zero on a steady state (``F = f(U*)``), and where the member was not carried or ``q = 0``
+        (``u = u* = 0``: its momentum does not enter the energy)."""
+        out = ti.cast(0.0, self.real)
+        if h_s != h and q != 0.0 and h_s > 0.0:
+            out = (h / h_s - 1.0) * ((F_q - self._momentum(h_s, q)) - (q / h + u_s) * (F_h - q))
+        return out
 
     @ti.func
     def _momentum(self, h, q):
@@ -348,14 +374,7 @@ class PairOperator:
                 E_o = other[0] + (0.5 * q_o * q_o / g) / (other[0] * other[0]) + other[3]
                 dE = limiters.between(E + half * slope[1], E, E_o) - E
                 # U^: U carried along its own steady state to Z~ (where that head reaches Z~)
-                h_hat = h
-                ok = 1
-                if Zx != Z:
-                    e_hat = e - (Zx - Z)
-                    if k > 0.0 and not (e_hat > 0.0 and 4.0 * e_hat * e_hat * e_hat > 27.0 * k):
-                        ok = 0
-                    else:
-                        h_hat = self._carry(h, q, Zx - Z, sub)
+                h_hat, ok = self._carry(h, q, Zx - Z, sub)
                 # U~ from U^ by the Bernoulli relation linearized at U^ (Z~ fixed):
                 # dh = (dE - q dq / (g h^2)) / (1 - Fr^2); exactly U^ where dE = 0 and q~ = q
                 hx = h_hat
@@ -377,23 +396,28 @@ class PairOperator:
         """``(F^h, Phi_L, Phi_R, 0, 0, 0)`` of the pair: the mass flux and the momentum
         contributions to its left and right members (docs/fully_well_balanced.md).
 
-        Both members wet and subcritical: the one on the lower bottom is carried up to the
-        higher bottom along its own steady state (``_carry``); both supercritical: the one on
-        the higher bottom is carried down. Either way the reconstructed depths ``h*`` are at most
-        ``h``, the discharges are kept and
-        ``Phi_M = F^q(U*_L, U*_R) + f^q(U_M) - f^q(U*_M)``: two states on one steady state
-        reconstruct to one state, so ``F = f(U*)`` and ``Phi_M = f^q(U_M)``, and the pair sums
-        of every particle cancel. Order 2 first moves each member to the pair midpoint in
+        Both members wet, in one regime, and the head of the member on the lower bottom
+        reaching the higher bottom (a steady state through the pair exists): subcritical, the
+        one on the lower bottom is carried up to the higher bottom along its own steady state
+        (``_carry``); supercritical, the one on the higher bottom is carried down. Either way
+        the reconstructed depths ``h*`` are at most ``h``, the discharges are kept and
+        ``Phi_M = F^q(U*_L, U*_R) + f^q(U_M) - f^q(U*_M) + delta_M``, ``delta_M`` the carried
+        member's energy term (``_energy_fix``: the pair then dissipates energy as the
+        hydrostatic reconstruction does): two states on one steady state reconstruct to one
+        state, so ``F = f(U*)``, ``delta = 0`` and ``Phi_M = f^q(U_M)``, and the pair sums of
+        every particle cancel. Order 2 first moves each member to the pair midpoint in
         ``(q, E, Z)`` (``_extrapolate``, which is the identity on a steady state) and adds the
-        source of that move. Otherwise (a dry or thin member, mixed regimes, the sonic point) the
-        hydrostatic reconstruction of Audusse et al. at first order: ``h* = max(0, H - max Z)``,
-        ``u* = u`` and ``Phi_M = F^q + g (h_M^2 - h*_M^2) / 2``, which keeps the lake at rest
-        with wet and dry areas and ``h >= 0``.
+        source of that move. Otherwise (a dry or thin member, mixed regimes, the sonic point, a
+        head that does not reach) the hydrostatic reconstruction of Audusse et al. at first
+        order on the members' own states: ``h* = max(0, H - max Z)``, ``u* = u`` and
+        ``Phi_M = F^q + g (h_M^2 - h*_M^2) / 2``, which keeps the lake at rest with wet and dry
+        areas and ``h >= 0`` and satisfies a semi-discrete energy inequality.
         """
         g = self.real(self.g_value)
         h_L, H_L, u_L, Z_L = state_L[0], state_L[1], state_L[2], state_L[3]
         h_R, H_R, u_R, Z_R = state_R[0], state_R[1], state_R[2], state_R[3]
         hs_L, hs_R, us_L, us_R = h_L, h_R, u_L, u_R
+        ht_L, ht_R, qt_L, qt_R = h_L, h_R, h_L * u_L, h_R * u_R
         corr_L = ti.cast(0.0, self.real)
         corr_R = ti.cast(0.0, self.real)
         wb = 0
@@ -414,22 +438,39 @@ class PairOperator:
                 ht_L, qt_L, Zt_L, src_L = self._extrapolate(state_L, slope_L, state_R, half, sub)
                 ht_R, qt_R, Zt_R, src_R = self._extrapolate(state_R, slope_R, state_L, -half, sub)
                 hs_L, hs_R = ht_L, ht_R
-                if (Zt_L < Zt_R) == (sub == 1) and Zt_L != Zt_R:
-                    hs_L = self._carry(ht_L, qt_L, Zt_R - Zt_L, sub)
-                elif Zt_L != Zt_R:
-                    hs_R = self._carry(ht_R, qt_R, Zt_L - Zt_R, sub)
-                us_L, us_R = 0.0, 0.0
-                if hs_L > 0.0:
-                    us_L = qt_L / hs_L
-                if hs_R > 0.0:
-                    us_R = qt_R / hs_R
-                # f^q(U) - f^q(U*): the source along each member's steady state (only the member
-                # that was carried has one), plus the move
-                corr_L, corr_R = src_L, src_R
-                if hs_L != ht_L:
-                    corr_L += self._momentum(ht_L, qt_L) - self._momentum(hs_L, qt_L)
-                if hs_R != ht_R:
-                    corr_R += self._momentum(ht_R, qt_R) - self._momentum(hs_R, qt_R)
+                ok = 1
+                if Zt_L != Zt_R:
+                    if (Zt_L < Zt_R) == (sub == 1):
+                        hs_L, ok = self._carry(ht_L, qt_L, Zt_R - Zt_L, sub)
+                        if 2.0 * hs_L < ht_L and qt_L != 0.0:
+                            ok = 0      # halved: r = h/h* - 1 > 1 in _energy_fix (docs §8)
+                    else:
+                        hs_R, ok = self._carry(ht_R, qt_R, Zt_L - Zt_R, sub)
+                        if 2.0 * hs_R < ht_R and qt_R != 0.0:
+                            ok = 0
+                    if sub == 0 and ok == 1:
+                        # supercritical: the higher member always carries down, but the steady
+                        # state exists through the pair only where the lower one's head also
+                        # reaches the higher bottom
+                        if Zt_L < Zt_R:
+                            _, _, ok = self._head(ht_L, qt_L, Zt_R - Zt_L)
+                        else:
+                            _, _, ok = self._head(ht_R, qt_R, Zt_L - Zt_R)
+                if ok == 0:
+                    wb = 0          # no steady state through the pair: hydrostatic, dissipative
+                else:
+                    us_L, us_R = 0.0, 0.0
+                    if hs_L > 0.0:
+                        us_L = qt_L / hs_L
+                    if hs_R > 0.0:
+                        us_R = qt_R / hs_R
+                    # f^q(U) - f^q(U*): the source along each member's steady state (only the
+                    # member that was carried has one), plus the move
+                    corr_L, corr_R = src_L, src_R
+                    if hs_L != ht_L:
+                        corr_L += self._momentum(ht_L, qt_L) - self._momentum(hs_L, qt_L)
+                    if hs_R != ht_R:
+                        corr_R += self._momentum(ht_R, qt_R) - self._momentum(hs_R, qt_R)
         if wb == 0:                                   # the hydrostatic reconstruction
             z_top = ti.max(Z_L, Z_R)
             hs_L = ti.max(0.0, H_L - z_top)
@@ -437,6 +478,9 @@ class PairOperator:
             corr_L = 0.5 * g * (h_L * h_L - hs_L * hs_L)
             corr_R = 0.5 * g * (h_R * h_R - hs_R * hs_R)
         F_h, F_q = self.flux(hs_L, us_L, ti.sqrt(g * hs_L), hs_R, us_R, ti.sqrt(g * hs_R), g)
+        if wb == 1:
+            corr_L += self._energy_fix(ht_L, qt_L, hs_L, us_L, F_h, F_q)
+            corr_R += self._energy_fix(ht_R, qt_R, hs_R, us_R, F_h, F_q)
         return ti.Vector([F_h, F_q + corr_L, F_q + corr_R, 0.0, 0.0, 0.0], dt=self.real)
 
     @ti.func

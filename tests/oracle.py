@@ -175,10 +175,13 @@ def _branch_root(e, k, hc, sub):
 
 def moving_rates(s: Scheme, h, hu, Z):
     """``balance="moving"`` at order 1: for each pair ``(L, R)``, both members wet (above
-    ``1e-6 h_scale``) and subcritical: the member on the lower bottom carried up to the
-    higher bottom with its ``q`` and ``x + q^2/(2 g x^2) + Z`` (the critical depth where no
-    subcritical root exists); both supercritical: the member on the higher bottom carried down
-    the same way; ``u* = q / h*``, ``Phi_M = F^q(U*) + f^q(U_M) - f^q(U*_M)``. Otherwise
+    ``1e-6 h_scale``), in one regime, the carry not more than halving a moving member's depth,
+    and the head ``h + q^2/(2 g h^2)`` of the member on the
+    lower bottom reaching the higher bottom (``> 1.5 h_c`` there): subcritical, that member
+    carried up to the higher bottom with its ``q`` and ``x + q^2/(2 g x^2) + Z``;
+    supercritical, the member on the higher bottom carried down the same way; ``u* = q / h*``,
+    ``Phi_M = F^q(U*) + f^q(U_M) - f^q(U*_M)``, plus for the carried member (``q != 0``)
+    ``(h/h* - 1) ((F^q - f^q(U*)) - (u + u*) (F^h - q))`` (its energy term). Otherwise
     ``h* = max(0, H - max Z)``, ``u* = u``, ``Phi_M = F^q(U*) + g (h_M^2 - h*_M^2)/2``.
     ``dh_i/dt = -sum_k c_k (F^h_{i,i+k} - F^h_{i-k,i})``,
     ``dhu_i/dt = -sum_k c_k (Phi_L(i, i+k) - Phi_R(i-k, i))``."""
@@ -199,6 +202,14 @@ def moving_rates(s: Scheme, h, hu, Z):
         wb = sub | sup
         hsL, hsR = hL.copy(), hR.copy()
         with np.errstate(divide="ignore", invalid="ignore"):
+            for hm, um, Zm, Zo in ((hL, uL, ZL, ZR), (hR, uR, ZR, ZL)):
+                # the lower member's head must reach the higher bottom (both regimes)
+                kk = 0.5 * (hm * um) ** 2 / g
+                e = hm + kk / (hm * hm) - (Zo - Zm)
+                reach = (kk == 0.0) | ((e > 0.0) & (4.0 * e ** 3 > 27.0 * kk))
+                wb &= ~((Zm < Zo) & ~reach)
+            sub &= wb
+            sup &= wb
             for hm, um, Zm, Zo, hs in ((hL, uL, ZL, ZR, hsL), (hR, uR, ZR, ZL, hsR)):
                 kk = 0.5 * (hm * um) ** 2 / g
                 hc = np.cbrt(2.0 * kk)
@@ -209,11 +220,12 @@ def moving_rates(s: Scheme, h, hu, Z):
                 still = move & (kk == 0.0)
                 hs[still] = np.maximum(e[still], 0.0)
                 solve = move & (kk > 0.0)
-                choke = solve & up & (e <= 1.5 * hc)
-                hs[choke] = hc[choke]
-                solve &= ~choke
                 if solve.any():
                     hs[solve] = _branch_root(e[solve], kk[solve], hc[solve], up[solve])
+                # a carry that more than halves a moving member's depth: the hydrostatic pair
+                far = solve & (2.0 * hs < hm)
+                wb &= ~far
+                hs[far] = hm[far]
             usL = np.where(wb & (hsL != hL), np.where(hsL > 0, qL / hsL, 0.0), uL)
             usR = np.where(wb & (hsR != hR), np.where(hsR > 0, qR / hsR, 0.0), uR)
         top = np.maximum(ZL, ZR)
@@ -222,6 +234,14 @@ def moving_rates(s: Scheme, h, hu, Z):
         F_h, F_q = flux(s.flux, hsL, usL, hsR, usR, g)
         corrL = 0.5 * g * (hL * hL - hsL * hsL) + np.where(wb, qL * uL - hsL * usL * usL, 0.0)
         corrR = 0.5 * g * (hR * hR - hsR * hsR) + np.where(wb, qR * uR - hsR * usR * usR, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for hm, qm, um, hs, us, corr in ((hL, qL, uL, hsL, usL, corrL),
+                                             (hR, qR, uR, hsR, usR, corrR)):
+                # the carried member's energy term: r ((F^q - f^q(U*)) - (u + u*) (F^h - q))
+                fix = wb & (hs != hm) & (qm != 0.0) & (hs > 0.0)
+                delta = (hm / hs - 1.0) * ((F_q - (qm * us + 0.5 * g * hs * hs))
+                                           - (um + us) * (F_h - qm))
+                corr[fix] += delta[fix]
         PhiL, PhiR = F_q + corrL, F_q + corrR
         rate_h -= c * (F_h[k:] - F_h[:n])
         rate_hu -= c * (PhiL[k:] - PhiR[:n])

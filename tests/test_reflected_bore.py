@@ -8,10 +8,9 @@ The oscillation the issue measured comes from the MC limiter (the default) with 
 the TV excess is 13-16% at n = 400-3200 for both balances and does not shrink (§8); with van
 Albada (or minmod, or Rusanov) the rest balance is within 3% and shrinks, which is asserted
 here (measured: -1.80% at n = 400, -0.43% at n = 800; osc 0.0215 -> 0.0068). The moving
-balance is not held to it: it gains energy while the water runs up the dry slope (order 1 by
-96% at t = 3, order 2 by 0.6% between t = 1 and 1.5) and its TV excess against the converged
-reference grows with n (+3.0% -> +6.0%, n = 400 -> 3200, van Albada); the energy test below is
-a strict xfail that turns into a failure when that is fixed.
+balance is not held to it (its TV excess against the converged reference grew with n before
+its energy fix, §8). Both balances' total energy must not grow on the scene (the energy tests
+below; the moving balance gained up to 99% before the fix).
 """
 import importlib.util
 from pathlib import Path
@@ -57,10 +56,20 @@ def test_energy_never_grows_rest_balance():
     assert np.all(np.diff([1.0] + e) <= 0.0), e
 
 
-@pytest.mark.xfail(strict=True, reason="balance='moving' gains energy in the run-up onto the "
-                   "dry slope (docs/fully_well_balanced.md §8)")
-def test_energy_never_grows_moving_balance():
-    """The same for the moving balance, order 1 (measured: 0.9862 0.9858 1.0428 1.3302 1.7609
-    1.9861 of E(0): water climbs onto the plateau)."""
-    e = rb.energy_history(400, TIMES, balance="moving", order=1)
-    assert np.all(np.diff([1.0] + e) <= 0.0), e
+FINE = [round(0.1 * j, 1) for j in range(1, 31)]
+
+
+@pytest.mark.parametrize("order, integrator", [(1, "auto"), (2, "auto"), (2, "hancock")])
+def test_energy_never_grows_moving_balance(order, integrator):
+    """The moving balance dissipates energy in the run-up (docs/fully_well_balanced.md §8):
+    E(t) at t = 0.1, 0.2, ..., 3 never grows at order 1; at order 2 not after t = 0.5 (before
+    it, on the flat bed, MUSCL's dry front gains up to 8.7e-5 E(0), the rest balance 2.1e-5:
+    the flat scheme's, not the balance's). Before the fix the pairs whose lower member's head
+    does not reach the higher bottom passed its discharge up at the critical depth, and the
+    carried states were not energy-consistent: order 1 reached 1.99 E(0) at t = 3."""
+    e = np.array(rb.energy_history(400, FINE, balance="moving", order=order,
+                                   integrator=integrator))
+    growth = np.diff(np.r_[1.0, e])
+    late = np.array(FINE) > 0.5
+    assert np.all(growth[late if order == 2 else slice(None)] <= 0.0), (growth.max(), e)
+    assert 0.6 < e[-1] < 0.7, e[-1]         # the bore came back (the rest balance: 0.658)
