@@ -11,5 +11,6 @@ from sphsw_ti.bench_profile import COLUMNS, profile_rows
 if __name__ == "__main__":
     runtime.init("cpu")
     sizes = [int(float(a)) for a in sys.argv[1:]] or [1_000, 10_000, 1_000_000]
-    print("µs per step (two stages); phases as separate loops, 'step' the fused solver")
+    print("µs per step (each phase once per stage: one for MUSCL–Hancock, two for SSP-RK2); "
+          "phases as separate loops, 'step' the fused solver")
     print(_table(COLUMNS, profile_rows(sizes)))
