@@ -257,8 +257,9 @@ def test_order2_perturbed_supercritical_flow_returns_to_the_exact_steady_state()
     sampling, steady.py), to round-off. Transmissive ends (nothing reaches the supercritical
     inflow; the solver of the o2 steady-state test is reused)."""
     x, Z, h, hu, h_pert, _ = _perturbed_bump(N, "super")
-    sim = shared_simulation("o2-hll-bell2-ssprk2", Z, h_pert, hu, domain=(0.0, L), n=N,
-                            bc="transmissive", balance="moving", **CONFIGS["o2-hll-bell2-ssprk2"])
+    sim = shared_simulation("o2-rusanov-bell2-hancock", Z, h_pert, hu, domain=(0.0, L), n=N,
+                            bc="transmissive", balance="moving",
+                            **CONFIGS["o2-rusanov-bell2-hancock"])
     sim.run(sim.t + 5.0)
     st = sim.state()
     h_ex = steady.depth(steady.bernoulli(2.0, SUPER["q"], 0.0) / G - Z, SUPER["q"], G, "super")
