@@ -343,3 +343,35 @@ def test_order2_near_critical_and_thin_films_stay_finite():
     assert np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"]))
     assert st["h"].min() >= 0.0 and sim.clipped_mass == 0.0
     assert abs(sim.mass() - mass0) <= 1e-13 * mass0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["sub", "super"])
+def test_order2_transient_over_the_bump_converges_at_order_2(kind):
+    """A hump of 0.05 added to the discrete steady state (subcritical Goutal bump, q in / h out,
+    t = 1.5; supercritical flow over a Gaussian, q and h in, t = 0.5), moving balance, the
+    default integrator (MUSCL-Hancock: these scenes start wet): the self-convergence error
+    |h_n - block mean of h_2n|_1 falls at order >= 1.8 from n = 100 to 800. Measured
+    (``tools/fully_well_balanced.py transient``): sub 1.94 2.10 2.12, super 2.26 2.24 2.08
+    (SSP-RK2 gave 1.72 on the supercritical one)."""
+    L, ns = 25.0, (100, 200, 400, 800, 1600)
+    hs = {}
+    for n in ns:
+        x = (np.arange(n) + 0.5) * L / n
+        if kind == "sub":
+            Z, q = exact.bump_topography(x), SUB["q"]
+            h, hu = steady.state(Z, q, h_at=(-1, 2.0), branch="sub", g=G)
+            bc, t_end = [{"discharge": q}, {"height": 2.0}], 1.5
+        else:
+            Z, q = 0.2 * np.exp(-((x - 10.0) / 2.0) ** 2), SUPER["q"]
+            h, hu = steady.state(Z, q, h_at=(0, 2.0), branch="super", g=G)
+            bc, t_end = [{"discharge": q, "height": 2.0}, "transmissive"], 0.5
+        sim = sphsw_ti.Simulation((0.0, L), n, topography=Z, hu0=hu, bc=bc, balance="moving",
+                                  h0=h + 0.05 * np.exp(-((x - 6.0) / 0.8) ** 2), order=2)
+        assert sim.integrator == "hancock"
+        sim.run(t_end)
+        hs[n] = sim.state()["h"]
+    errors = np.array([np.mean(np.abs(hs[n] - hs[2 * n].reshape(-1, 2).mean(axis=1)))
+                       for n in ns[:-1]])
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all(orders >= 1.8), (kind, errors, orders)
