@@ -360,21 +360,15 @@ def summary(result) -> str:
         parts += ["", "throughput", _table(["arch", "scheme", "dtype", "loop", "n", "steps",
                                             "warm_s", "particle_steps_per_s", "status"],
                                            result["throughput"])]
-    if result.get("skips"):
-        parts += ["", "skips (general = specialize=[], specialized = that skip only)",
-                  _table(SKIP_COLUMNS, result["skips"])]
-    if result.get("crossover"):
-        parts += ["", "serial/parallel crossover (default scheme, f64)",
-                  _table(CROSS_COLUMNS, result["crossover"])]
-    if result.get("frame_rate"):
-        parts += ["", "live view offscreen (stepping + drawing + rendering)",
-                  _table(FPS_COLUMNS, result["frame_rate"])]
-    if result.get("profile"):
-        from .bench_profile import COLUMNS as PROFILE_COLUMNS
-        parts += ["", "µs per step by phase (each phase its own loop; step = the fused solver)",
-                  _table(PROFILE_COLUMNS, result["profile"])]
-    if result["memory"]:
-        parts += ["", "memory of the solver's Taichi fields",
-                  _table(MEM_COLUMNS, result["memory"])]
+    from .bench_profile import COLUMNS as PROFILE_COLUMNS
+    for key, title, columns in (
+            ("skips", "skips (general = specialize=[], specialized = that skip only)", SKIP_COLUMNS),
+            ("crossover", "serial/parallel crossover (default scheme, f64)", CROSS_COLUMNS),
+            ("frame_rate", "live view offscreen (stepping + drawing + rendering)", FPS_COLUMNS),
+            ("profile", "µs per step by phase (each phase its own loop; step = the fused solver)",
+             PROFILE_COLUMNS),
+            ("memory", "memory of the solver's Taichi fields", MEM_COLUMNS)):
+        if result.get(key):
+            parts += ["", title, _table(columns, result[key])]
     parts += ["", "wrote " + ", ".join(str(f) for f in result["files"])]
     return "\n".join(parts)

@@ -90,9 +90,9 @@ class Phases:
                                                      self.rates[i + 1][1])
             ti.atomic_max(lat.lam[None], speed)
         elif ti.static(which == 7):
-            self.preds[i + 1] = self.stepper.update.predict(
-                i, self.states[i], self.states[i + 1], self.states[i + 2], self.slopes[i + 1],
-                ti.cast(0.01, self.lat.real))
+            self.preds[i + 1] = self.stepper.update.predict(i, self.states[i + 1],
+                                                            self.slopes[i + 1],
+                                                            ti.cast(0.01, self.lat.real))
 
     @ti.kernel
     def serial_phase(self, which: ti.template(), reps: ti.i32):

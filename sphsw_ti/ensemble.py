@@ -31,7 +31,7 @@ import taichi as ti
 from . import boundary, operator, runtime, sources
 from .lattice import Lattice, LatticePool
 from .options import Options, finite_number, integer, magnitude_limit, profile
-from .simulation import GPU_BACKENDS, WET_FRACTION
+from .simulation import GPU_BACKENDS, wet_everywhere
 from .smoothing import lattice_gradient
 from .solver import HybridSolver, Scheme, continues_ghosts, lam_floor, lattice_shape
 
@@ -374,7 +374,7 @@ def prepare_member(lay, k, spec, bc_base=None) -> _Member:
     floor = lam_floor((left, right), Z_internal, o.g, series,
                       rain_depth=h_scale if src is not None and src.rain else None)
     thresholds = operator.depth_thresholds(h_scale, lay.real)
-    starts_wet = float(h.min()) >= WET_FRACTION * h_scale
+    starts_wet = wet_everywhere(h, h_scale)
     wet = "wet" in allowed and starts_wet
     if wet and float(h.min()) <= thresholds["shore_depth"]:     # as Simulation.set_state
         wet = False

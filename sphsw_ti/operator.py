@@ -173,7 +173,7 @@ class PairOperator:
         return out
 
     @ti.func
-    def predict(self, prev, state, nxt, slope, f):
+    def predict(self, state, slope, f):
         """MUSCL–Hancock's predictor: the particle ``state`` at ``t + dt/2`` from its limited
         slopes (per particle spacing), ``f = dt / (2 dx)``, by the quasi-linear form of the
         shallow-water equations (van Leer 1984; Toro 2009, §14.4):

@@ -57,6 +57,12 @@ SERIAL_BELOW = measured_serial_below()
 # this fraction of the deepest; should one still fall to the shore depth, ``run`` redoes the call
 # on the general path, so this threshold only decides how likely that costly switch is.
 WET_FRACTION = 1e-3
+
+
+def wet_everywhere(h, h_scale) -> bool:
+    """A scene wet everywhere: every depth at least ``WET_FRACTION`` of its deepest ``h_scale``
+    (it may compile the ``wet`` path, and ``integrator="auto"`` runs MUSCL–Hancock on it)."""
+    return float(np.min(h)) >= WET_FRACTION * h_scale
 # Rows of the sampled window of a callable boundary value (boundary.TimeSeries): one refresh
 # from Python every ~this many steps.
 SERIES_WINDOW = 4096
@@ -170,7 +176,7 @@ class Simulation:
             raise ValueError(f"source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got {source!r}")
 
         h_scale = float(h.max()) if h.max() > 0 else 1.0
-        starts_wet = float(h.min()) >= WET_FRACTION * h_scale
+        starts_wet = wet_everywhere(h, h_scale)
         # the integrator that runs (Options.integrator_for: "auto" picks by the initial state)
         self.integrator = options.integrator_for(starts_wet)
         if options.order == 2 and self.integrator == "euler":

@@ -145,7 +145,6 @@ class HybridSolver:
                                   coefficients=scheme.coefficients, order=scheme.order,
                                   stage_weights=STAGE_WEIGHTS[scheme.integrator], bc=scheme.bc,
                                   abs_sum=scheme.abs_sum, fixed_step=scheme.fixed_step,
-                                  predicted=scheme.predicted,
                                   continue_ghosts=scheme.continues_ghosts, sources=self.sources)
         self.advance_serial = self.stepper.advance_serial
         self.step_parallel = self.stepper.step_parallel

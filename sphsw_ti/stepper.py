@@ -11,8 +11,9 @@ input (``abs_sum = sum_k c_k``, doubled at order 2: MUSCL's midpoint values of a
 hold twice its content). ``dt = cfl / (lambda * abs_sum)`` from the speed at the start of the
 step; a stage whose input is faster than that allows rejects the attempt (docs/scheme_notes.md
 §2b). MUSCL–Hancock (``integrators.PREDICTED``) is one stage from predicted states at the
-first-order bound, into a buffer: an attempt that would leave a depth below round-off is
-rejected and redone without the predictor at half the step (docs/scheme_notes.md §2d). ``advance_serial`` runs many steps in one launch (every loop serial: wins at small n,
+first-order bound: an attempt that would leave a depth below round-off is rejected (the state
+at ``t`` kept in a buffer) and redone without the predictor at half the step
+(docs/scheme_notes.md §2d). ``advance_serial`` runs many steps in one launch (every loop serial: wins at small n,
 where a parallel dispatch costs ~90 µs); ``step_parallel`` runs one step with parallel loops.
 Both execute the same ``_one_step``.
 """
@@ -41,7 +42,7 @@ class StageUpdate:
         self.has_sources = sources is not None
 
     @ti.func
-    def predict(self, m, prev, state, nxt, slope, f):
+    def predict(self, m, state, slope, f):
         """Particle ``m``'s state at ``t + dt/2`` for MUSCL–Hancock: the pair operator's
         predictor (``PairOperator.predict``, ``f = dt / 2dx``), then, where it predicted an
         particle, the sources over ``dt/2`` (``SourceTerms.local``; a ghost with its edge
@@ -49,20 +50,20 @@ class StageUpdate:
         predicted state must keep that balance, at the open ends too."""
         out = state
         if m >= self.predict_lo and m < self.predict_hi:
-            out = self.op.predict(prev, state, nxt, slope, f)
-        if ti.static(self.has_sources and self.op.predicted):
-            if f != 0.0 and slope[3] == 0.0 and m >= self.predict_lo and m < self.predict_hi:
-                half = ti.cast(0.5 * self.lattice.dt[None], self.real)
-                edge = ti.min(ti.max(m, 0), self.lattice.n - 1)
-                hu0 = out[0] * out[2]
-                h, hu, _, _ = self.sources.local(edge, half, out[0], hu0)
-                if h != out[0] or hu != hu0:        # (no source: the same bits)
-                    H = out[1] + (h - out[0])
-                    X = out[3]
-                    if ti.static(not self.op.moving):
-                        X = self.op.fraction(h, H)
-                    out = ti.Vector([h, H, self.op.velocity(h, hu), X,
-                                     ti.sqrt(self.real(self.op.g_value) * H)], dt=self.real)
+            out = self.op.predict(state, slope, f)
+            if ti.static(self.has_sources and self.op.predicted):
+                if f != 0.0 and slope[3] == 0.0:
+                    half = ti.cast(0.5 * self.lattice.dt[None], self.real)
+                    edge = ti.min(ti.max(m, 0), self.lattice.n - 1)
+                    hu0 = out[0] * out[2]
+                    h, hu, _, _ = self.sources.local(edge, half, out[0], hu0)
+                    if h != out[0] or hu != hu0:        # (no source: the same bits)
+                        H = out[1] + (h - out[0])
+                        X = out[3]
+                        if ti.static(not self.op.moving):
+                            X = self.op.fraction(h, H)
+                        out = ti.Vector([h, H, self.op.velocity(h, hu), X,
+                                         ti.sqrt(self.real(self.op.g_value) * H)], dt=self.real)
         return out
 
     @ti.func
@@ -109,7 +110,7 @@ class SSPStepper:
     lam_floor = SceneValue()
 
     def __init__(self, lattice, op, sweep_class, *, coefficients, order, stage_weights, bc,
-                 abs_sum, fixed_step, continue_ghosts=False, sources=None, predicted=False):
+                 abs_sum, fixed_step, continue_ghosts=False, sources=None):
         self.lattice, self.op = lattice, op
         self.continue_ghosts = bool(continue_ghosts)     # Scheme.continues_ghosts
         self.scene = lattice
@@ -127,9 +128,9 @@ class SSPStepper:
         self.n, self.G = lattice.n, lattice.G
         self.coeffs = tuple(coefficients)
         self.order = order
-        # MUSCL–Hancock (integrators.PREDICTED): the predictor's dt / (2 dx), with
+        # MUSCL–Hancock (the operator predicts): the predictor's dt / (2 dx), with
         # 1 / dx = sum_k k c_k (the renormalized gradient's first moment, smoothing.py)
-        self.predicted = bool(predicted) and op.predicted
+        self.predicted = op.predicted
         self.half_inv_dx = 0.5 * sum(k * c for k, c in enumerate(self.coeffs, start=1))
         # open ends: ghosts from the characteristics, the mass crossing each end, time series
         self.open = self.left.is_open or self.right.is_open
@@ -266,19 +267,13 @@ class SSPStepper:
 
     @ti.func
     def _copy_back(self, src_h: ti.template(), src_hu: ti.template()):
-        """Forward Euler through a buffer (a sweep that cannot update in place)."""
+        """``(h, hu) = src`` and its wave speed: forward Euler through a buffer (a sweep that
+        cannot update in place), or a rejected in-place MUSCL–Hancock attempt's state at ``t``."""
         for i in range(self.n):
             self.lattice.h[i] = src_h[i]
             self.lattice.hu[i] = src_hu[i]
             if ti.static(not self.fixed_step):
                 ti.atomic_max(self.lattice.lam[None], self.op.wave_speed(src_h[i], src_hu[i], self.lattice.Z[i]))
-
-    @ti.func
-    def _restore_from(self, src_h: ti.template(), src_hu: ti.template()):
-        """``(h, hu) = src``: a rejected in-place attempt puts the state at ``t`` back."""
-        for i in range(self.n):
-            self.lattice.h[i] = src_h[i]
-            self.lattice.hu[i] = src_hu[i]
 
     @ti.func
     def _restore(self, dst_h: ti.template(), dst_hu: ti.template()):
@@ -379,9 +374,9 @@ class SSPStepper:
             if self.lattice.rejected[None] == 1:        # a depth fell below round-off
                 self.lattice.dt_retry[None] = 0.5 * dt
                 self.lattice.dt[None] = 0.0
-                if ti.static(self.update.has_backup):
-                    self._restore_from(self.update.backup[0], self.update.backup[1])
-                    self.lattice.lam[None] = ti.cast(lam, self.real)   # the speed at t
+                if ti.static(self.update.has_backup):     # the state at t, and its speed
+                    self.lattice.lam[None] = ti.cast(0.0, self.real)
+                    self._copy_back(self.update.backup[0], self.update.backup[1])
             else:
                 self.lattice.rejected[None] = 0
         if ti.static(self.copy_back):

@@ -64,7 +64,7 @@ class ParticleSweep:
         if ti.static(self.order == 2):
             prev, nxt = self._state(hb, hub, m - 1), self._state(hb, hub, m + 1)
             sl = self.op.slope_of(prev, st, nxt)
-            st = self.update.predict(m, prev, st, nxt, sl, f)
+            st = self.update.predict(m, st, sl, f)
         return st, sl
 
     @ti.func
@@ -184,8 +184,7 @@ class WindowSweep:
                     for c in ti.static(range(SLOPE_SIZE)):
                         slopes[j, c] = sl[c]
                     if ti.static(self.op.predicted):
-                        pr = self.update.predict(start - K + j, _row(states, j), _row(states, j + 1),
-                                                 _row(states, j + 2), sl, f)
+                        pr = self.update.predict(start - K + j, _row(states, j + 1), sl, f)
                         for c in ti.static(range(S)):
                             preds[j, c] = pr[c]
             for m in range(start - K, end):
@@ -232,8 +231,7 @@ class WindowSweep:
                     for c in ti.static(range(SLOPE_SIZE)):
                         slopes[K, c] = sl[c]
                     if ti.static(self.op.predicted):
-                        pr = self.update.predict(m + K + 1, _row(states, K), _row(states, K + 1),
-                                             _row(states, K + 2), sl, f)
+                        pr = self.update.predict(m + K + 1, _row(states, K + 1), sl, f)
                         for c in ti.static(range(S)):
                             preds[K, c] = pr[c]
             if ti.static(track):
