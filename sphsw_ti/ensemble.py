@@ -385,7 +385,8 @@ def prepare_member(lay, k, spec, bc_base=None) -> _Member:
                     bc=(_tabled(left), _tabled(right)),
                     flat="flat" in allowed and bool(np.all(Z == Z[0])), wet=wet,
                     fixed_step="fixed_dt" in allowed and o.dt is not None,
-                    source=None, sources=src, x_ratio=operator.X_RATIO, balance=o.balance)
+                    source=None, sources=src, x_ratio=operator.X_RATIO, balance=o.balance,
+                    bore_limiter=o.bore_limiter)
     tables = {}
     for side, spec_side in (("left", left), ("right", right)):
         for key, const in (("discharge", spec_side.q), ("height", spec_side.h)):

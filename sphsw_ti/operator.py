@@ -19,7 +19,9 @@ here, as a ``ti.func``, and both sweeps use it.
 
 Compile-time choices (``ti.static``): ``flat`` (Z constant: no source, X = 1), ``wet`` (no
 dry particle can occur: no wet/dry guards), ``banks`` (dry banks at shorelines), ``order``
-(2: MUSCL along the pair), the flux, the limiter and an optional pointwise ``source`` hook, a
+(2: MUSCL along the pair), the flux, the limiter, the limiter at moving bores
+(``bore_limiter``, ``_moving_bore``; ``None`` compiles the test away) and an optional pointwise
+``source`` hook, a
 ``ti.func (i, h, u, H) -> (dh/dt, dhu/dt)`` added to the rates of particle ``i``.
 """
 
@@ -37,6 +39,12 @@ SLOPE_SIZE = 4       # limited slopes of (H, u, X), and 1 where the stencil is (
 # more than a third of the upwind depth across the pair;
 # None turns it off (the scheme before, for comparisons). Read when a solver is built.
 X_RATIO = 1.5
+# what PairOperator._moving_bore takes for a moving bore (order 2's bore_limiter acts there)
+BORE_JUMP = 0.1           # |h2 - h0| above this fraction of min h: steep
+BORE_WET = 0.1            # min h above this fraction of max h: wet on both sides, not a shoreline
+BORE_DEPTH = 1e3          # min h above this many shore depths (1e-3 of the deepest initial water)
+BORE_COMPRESSION = 0.5    # u0 - u2 above this fraction of a bore's velocity jump
+BORE_SPEED = 0.25         # |dq / dh| above this fraction of sqrt(g h): not a stationary jump
 
 
 def depth_thresholds(h_scale: float, real) -> dict:
@@ -83,7 +91,8 @@ class PairOperator:
     dry_eps2 = SceneValue()
 
     def __init__(self, *, real, g, flux, limiter, order, flat, wet, banks, abs_sum, h_scale=1.0,
-                 source=None, x_ratio=X_RATIO, balance="rest", scene=None, predicted=False):
+                 source=None, x_ratio=X_RATIO, balance="rest", scene=None, predicted=False,
+                 bore_limiter=None):
         self.scene = scene
         self.real = real
         self.g_value = float(g)
@@ -98,6 +107,9 @@ class PairOperator:
         # on a flat bottom it is the rest scheme's flat path, so it is compiled in only with Z
         self.moving = balance == "moving" and not self.flat
         self.predicted = bool(predicted) and self.order == 2     # MUSCL–Hancock (predict)
+        # order 2: the limiter where three particles straddle a moving bore (_moving_bore)
+        self.bore_limiter = bore_limiter
+        self.limits_bores = bore_limiter is not None and self.order == 2
         self.x_cap = x_ratio is not None
         self.x_ratio = float(x_ratio) if self.x_cap else 0.0
         f64 = real == ti.f64
@@ -170,6 +182,40 @@ class PairOperator:
             out = ti.Vector([limit(st2[1] - st1[1], st1[1] - st0[1]),
                              limit(st2[2] - st1[2], st1[2] - st0[2]),
                              limit(st2[3] - st1[3], st1[3] - st0[3]), near], dt=self.real)
+            if ti.static(self.limits_bores):
+                bore = ti.static(self.bore_limiter)
+                if self._moving_bore(st0, st1, st2):
+                    out[0] = bore(st2[1] - st1[1], st1[1] - st0[1])
+                    out[1] = bore(st2[2] - st1[2], st1[2] - st0[2])
+        return out
+
+    @ti.func
+    def _moving_bore(self, st0, st1, st2):
+        """Whether three consecutive states straddle a moving bore, where the compressive
+        ``limiter`` (MC) leaves a post-shock oscillation that does not shrink with n and
+        ``bore_limiter`` replaces it (docs/fully_well_balanced.md §8). All of:
+
+        - steep and wet on both sides: ``|h2 - h0| > BORE_JUMP min h``, ``min h > BORE_WET max h``
+          and ``min h > BORE_DEPTH shore_depth`` (not a shoreline, not a film);
+        - compressive: ``u0 - u2 > BORE_COMPRESSION |h2 - h0| sqrt(g (h0 + h2) / (2 h0 h2))``, a
+          fraction of the velocity jump of a bore between ``h0`` and ``h2`` (Rankine–Hugoniot);
+        - moving: ``|q2 - q0| > BORE_SPEED |h2 - h0| sqrt(g (h0 + h2) / 2)``, the jump's speed
+          ``dq / dh`` a fraction of the wave speed.
+
+        Every steady state fails the last (``q0 = q2``; a stationary jump is placed better by
+        the limiter), the lake at rest the compression (``u = 0``), and a smooth wave the first
+        unless it steepens to ``BORE_JUMP`` of the depth over two particle spacings."""
+        g = self.real(self.g_value)
+        h0, h1, h2 = st0[0], st1[0], st2[0]
+        h_min = ti.min(h0, h1, h2)
+        dh = ti.abs(h2 - h0)
+        out = False
+        if (dh > BORE_JUMP * h_min and h_min > BORE_WET * ti.max(h0, h1, h2)
+                and h_min > BORE_DEPTH * self.real(self.shore_depth)):
+            jump_u = dh * ti.sqrt(g * (h0 + h2) / (2.0 * h0 * h2))
+            jump_q = ti.abs(h2 * st2[2] - h0 * st0[2])
+            out = (st0[2] - st2[2] > BORE_COMPRESSION * jump_u
+                   and jump_q > BORE_SPEED * dh * ti.sqrt(0.5 * g * (h0 + h2)))
         return out
 
     @ti.func
@@ -342,6 +388,11 @@ class PairOperator:
             E2 = st2[0] + q2 * q2 / (2.0 * g * st2[0] * st2[0]) + st2[3]
             out = ti.Vector([limit(q2 - q1, q1 - q0), limit(E2 - E1, E1 - E0),
                              limit(st2[3] - st1[3], st1[3] - st0[3]), 0.0], dt=self.real)
+            if ti.static(self.limits_bores):
+                bore = ti.static(self.bore_limiter)
+                if self._moving_bore(st0, st1, st2):
+                    out[0] = bore(q2 - q1, q1 - q0)
+                    out[1] = bore(E2 - E1, E1 - E0)
         return out
 
     @ti.func

@@ -153,6 +153,10 @@ class Options:
       ``"moving"`` (a fully well-balanced hydrodynamic reconstruction along each pair: moving
       steady states ``hu = q``, ``u^2/2 + g (h + Z) = B`` are kept too, at both orders;
       ``docs/fully_well_balanced.md``).
+    - ``bore_limiter``: order 2's limiter where three particles straddle a moving bore (steep,
+      wet on both sides, compressive, not stationary: ``PairOperator._moving_bore``), a name
+      as for ``limiter`` or ``None`` / ``"none"`` (``limiter`` everywhere). The default ``"minmod"``
+      removes MC's post-shock oscillation behind moving bores (docs/fully_well_balanced.md §8).
     - ``arch``: ``"cpu"`` | ``"cuda"`` | ``"vulkan"`` | ``"auto"`` (a real GPU if there is one,
       else the CPU); ``dtype``: ``"f64"`` | ``"f32"``; ``g``: gravity.
     """
@@ -168,6 +172,7 @@ class Options:
     max_retries: int = 16
     banks: bool = True
     balance: str = "rest"
+    bore_limiter: object = "minmod"
     specialize: tuple = field(default=True)
     loop: str = "auto"
     sweep: str = "auto"
@@ -201,6 +206,14 @@ class Options:
         if not isinstance(self.banks, bool):
             raise ValueError(f"banks must be True or False, got {self.banks!r}")
         _choice("balance", self.balance, BALANCES)
+        if self.bore_limiter in (None, "none"):
+            put("bore_limiter", None)
+        elif isinstance(self.bore_limiter, str) and self.bore_limiter not in LIMITERS:
+            raise ValueError(f"bore_limiter must be one of {sorted(LIMITERS)}, 'none' (None) or "
+                             f"your own ti.func, got {self.bore_limiter!r}")
+        else:
+            put("bore_limiter", _named_or_object("bore_limiter", self.bore_limiter, LIMITERS,
+                                                 check=callable))
         put("specialize", _specializations(self.specialize))
         _choice("loop", self.loop, LOOPS)
         _choice("sweep", self.sweep, ("auto",) + SWEEPS)
@@ -237,6 +250,8 @@ class Options:
         out = {}
         for f in fields(self):
             value = getattr(self, f.name)
-            out[f.name] = label(value) if f.name in ("flux", "kernel", "limiter") else (
+            if f.name == "bore_limiter" and value is None:
+                value = "none"
+            out[f.name] = label(value) if f.name in ("flux", "kernel", "limiter", "bore_limiter") else (
                 list(value) if isinstance(value, tuple) else value)
         return out

@@ -338,7 +338,7 @@ class Simulation:
                       coefficients=tuple(self.gradient.coefficients), bc=self.bc,
                       flat=flat, wet=wet, fixed_step=self._fixed, source=self._source,
                       sources=self._sources[0], x_ratio=operator.X_RATIO,
-                      balance=o.balance)
+                      balance=o.balance, bore_limiter=o.bore_limiter)
 
     def _switch(self, **changes):
         """Rebuild the solver with other specializations; the fields (and state) stay."""

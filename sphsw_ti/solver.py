@@ -48,6 +48,7 @@ class Scheme:
     sources: object = None          # sources.SourceSpec (friction, rain, infiltration) or None
     x_ratio: object = None          # operator.X_RATIO when built (the tall-bottom fraction bound)
     balance: str = "rest"           # "rest" | "moving" (operator.py, docs/fully_well_balanced.md)
+    bore_limiter: object = None     # order 2: the limiter at moving bores (operator._moving_bore)
 
     @property
     def ghost_width(self) -> int:
@@ -129,12 +130,15 @@ class HybridSolver:
         self.lattice, self.scheme = lattice, scheme
         flux = FLUXES[scheme.flux] if isinstance(scheme.flux, str) else scheme.flux
         limiter = LIMITERS[scheme.limiter] if isinstance(scheme.limiter, str) else scheme.limiter
+        bore_limiter = (LIMITERS[scheme.bore_limiter] if isinstance(scheme.bore_limiter, str)
+                        else scheme.bore_limiter)
         self.op = PairOperator(real=lattice.real, g=scheme.g, flux=flux, limiter=limiter,
                                order=scheme.order, flat=scheme.flat, wet=scheme.wet,
                                banks=scheme.banks, abs_sum=float(sum(scheme.coefficients)),
                                scene=lattice, source=scheme.source,
                                x_ratio=scheme.x_ratio, balance=scheme.balance,
-                               predicted=scheme.predicted)
+                               predicted=scheme.predicted,
+                               bore_limiter=bore_limiter)
         self.sources = None
         if scheme.sources is not None and scheme.sources.active:
             from .sources import SourceTerms

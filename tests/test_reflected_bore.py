@@ -1,16 +1,16 @@
-"""The bore reflected off a slope (issue 11, docs/fully_well_balanced.md §8): a dam break onto a
-dry bed runs up a 1:1 slope and comes back as a bore. Scene and measures are
-tools/reflected_bore.py's: the total variation of H = h + Z between the bore and the shoreline
-against the rest balance at N_REF block-averaged to n, and the largest |H - H_ref| there away
-from the front.
+"""Bores and the post-shock oscillation (issue 11, docs/fully_well_balanced.md §8).
 
-The oscillation the issue measured comes from the MC limiter (the default) with HLL: with MC
-the TV excess is 13-16% at n = 400-3200 for both balances and does not shrink (§8); with van
-Albada (or minmod, or Rusanov) the rest balance is within 3% and shrinks, which is asserted
-here (measured: -1.80% at n = 400, -0.43% at n = 800; osc 0.0215 -> 0.0068). The moving
-balance is not held to it (its TV excess against the converged reference grew with n before
-its energy fix, §8). Both balances' total energy must not grow on the scene (the energy tests
-below; the moving balance gained up to 99% before the fix).
+The reflected bore: a dam break onto a dry bed runs up a 1:1 slope and comes back as a bore.
+Scene and measures are tools/reflected_bore.py's: the total variation of H = h + Z between the
+bore and the shoreline against the rest balance at N_REF block-averaged to n, and the largest
+|H - H_ref| there away from the front. The wall bore: uniform flow into a wall on a flat bed,
+reflected as a bore of exact height (random depth and Froude number).
+
+The MC limiter (the default) leaves a post-shock oscillation behind a moving bore whose
+amplitude does not shrink with n (the TV excess stays 13-16% at n = 400-3200 for both balances
+on the reflected bore, 19-47% behind wall bores); order 2 therefore takes ``bore_limiter``
+(minmod) on the particles that straddle a moving bore (``PairOperator._moving_bore``).
+``bore_limiter=None`` (MC everywhere) is held as a strict xfail: the tests can fail.
 """
 import importlib.util
 from pathlib import Path
@@ -24,26 +24,44 @@ rb = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(rb)
 
 N_REF = 1600
+MC_EVERYWHERE = pytest.mark.xfail(strict=True, reason="MC with no bore limiter keeps a post-"
+                                  "shock oscillation (measured +13.1% at n = 400, +6.9% at 800)")
 
 
-@pytest.mark.parametrize("limiter", [
-    "van_albada",
-    pytest.param("mc", marks=pytest.mark.xfail(strict=True, reason="MC with HLL keeps a post-"
-                 "shock oscillation (measured +13.3% at n = 400, +4.8% at n = 800; §8)"))])
-def test_reflected_bore_total_variation_converges(limiter):
-    """Rest balance: TV of H on the reflected part within 3% of the run at N_REF at n = 800,
-    the excess smaller at n = 800 than at n = 400, and the oscillation (largest |H - H_ref|
-    away from the front) smaller by 0.7 at least."""
-    x, H, h = rb.scene(N_REF, balance="rest", limiter=limiter)
-    part = rb.reflected_part(x, H, h)
-    coarse = rb.measure(400, (x, H), part, balance="rest", limiter=limiter)
-    finer = rb.measure(800, (x, H), part, balance="rest", limiter=limiter)
-    print(f"\n{limiter}: TV excess n=400 {coarse['excess']:+.2%}, n=800 {finer['excess']:+.2%}; "
-          f"osc {coarse['osc']:.4f} -> {finer['osc']:.4f}")
+@pytest.fixture(scope="module")
+def reference():
+    """The rest balance at N_REF (default options) and its reflected part."""
+    x, H, h = rb.scene(N_REF, balance="rest")
+    return (x, H), rb.reflected_part(x, H, h)
+
+
+@pytest.mark.parametrize("balance, options", [
+    ("rest", {}), ("moving", {}),
+    pytest.param("rest", {"bore_limiter": None}, marks=MC_EVERYWHERE)])
+def test_reflected_bore_total_variation_converges(reference, balance, options):
+    """TV of H on the reflected part within 3% of the rest balance at N_REF at n = 800, the
+    excess smaller at n = 800 than at n = 400, and the oscillation (largest |H - H_ref| away
+    from the front) smaller by 0.7 at least."""
+    ref, part = reference
+    coarse = rb.measure(400, ref, part, balance=balance, **options)
+    finer = rb.measure(800, ref, part, balance=balance, **options)
+    print(f"\n{balance} {options}: TV excess n=400 {coarse['excess']:+.2%}, n=800 "
+          f"{finer['excess']:+.2%}; osc {coarse['osc']:.4f} -> {finer['osc']:.4f}")
     assert coarse["tv_ref"] > 0.5                    # the bore's jump (0.61) is in the part
     assert abs(finer["excess"]) <= 0.03
     assert abs(finer["excess"]) < abs(coarse["excess"])
     assert finer["osc"] < 0.7 * coarse["osc"]
+
+
+@pytest.mark.parametrize("options", [{}, pytest.param({"bore_limiter": None}, marks=MC_EVERYWHERE)])
+def test_a_wall_bore_has_no_post_shock_oscillation(options):
+    """Random depth and Froude number (sub- and supercritical inflow): the TV of h behind the
+    reflected bore within 3% of the exact jump at n = 800 (MC everywhere: 20-37%)."""
+    rng = np.random.default_rng(11)
+    for h0, froude in zip(rng.uniform(0.3, 2.0, 3), rng.uniform(0.3, 1.5, 3)):
+        excess = rb.wall_bore_tv_excess(h0, froude, 800, **options)
+        print(f"h0 {h0:.3f} Fr {froude:.3f}: TV excess {excess:+.2%}")
+        assert -0.03 <= excess <= 0.03, (h0, froude, excess)
 
 
 TIMES = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]

@@ -6,7 +6,8 @@ Every value below was measured with
     PYTHONPATH=. python tests/test_regression.py
 
 which prints the figure this test asserts for each case (measured on 2026-12-13 with the
-package defaults: order 2, kappa 2, MC, HLL, cfl 0.9, f64, CPU, and ``integrator="auto"``:
+package defaults: order 2, kappa 2, MC (minmod at moving bores), HLL, cfl 0.9, f64, CPU, and
+``integrator="auto"``:
 MUSCL–Hancock on the cases that start wet everywhere, SSP-RK2 on those that start with dry
 areas — ritter, thacker, dressler, sampson, rain_on_slope). Re-measure after an intended change
 of the scheme and say why the numbers moved in the commit.
@@ -15,7 +16,9 @@ The switch of the wet cases from SSP-RK2 to MUSCL–Hancock (half the steps, one
 2-3x less time) moved them at n = 400 (the SSP-RK2 value in the comment): better on stoker
 (-19%), bump_subcritical (-9.1%) and bump_transcritical_shock (-3.3%); **worse** (a finding) on
 macdonald_transcritical (+6.7%: the steady state of a one-stage update depends on dt); within
-2% on the others.
+2% on the others. The bore limiter (minmod on the particles that straddle a moving bore, which
+removes MC's post-shock oscillation) moved stoker by +6.2% (worse, a finding), the others by
+at most 1.8%.
 """
 import numpy as np
 import pytest
@@ -32,12 +35,16 @@ PINNED_L1 = {
     "bump_subcritical": 2.938383e-05,     # 3.233943e-05 with SSP-RK2
     "bump_transcritical": 4.040864e-05,   # 3.985427e-05 with SSP-RK2
     # 3.613605e-04 before the open ends, 3.607438e-04 with them; +0.15% with the continued ghosts
-    "bump_transcritical_shock": 3.492406e-04,     # 3.612893e-04 with SSP-RK2
+    # 3.492406e-04 before the bore limiter
+    "bump_transcritical_shock": 3.498604e-04,     # 3.612893e-04 with SSP-RK2
     "ritter": 7.878314e-04,
-    "stoker": 1.308988e-03,          # 1.616999e-03 with SSP-RK2
+    # 1.308988e-03 before the bore limiter (minmod on the particles at the moving bore): 6.2%
+    # worse, a finding (its direct run to t = 3 without the case's output times: 1.298e-3
+    # against 1.306e-3; the TV excess over the exact solution 3.0% either way)
+    "stoker": 1.390021e-03,          # 1.616999e-03 with SSP-RK2
     # 1.129544e-04 before the pair-fraction bound over tall bottoms (docs/tall_topography.md):
     # 23% worse at n = 400, a finding
-    "thacker": 1.392136e-04,
+    "thacker": 1.386745e-04,         # 1.392136e-04 before the bore limiter
     "dressler": 4.235392e-03,       # against the asymptotic solution (its own error dominates)
     # before the characteristic open ends: 1.910962e-03, 6.266506e-03, 1.493076e-03; with them
     # (flat ghosts): 9.249124e-04, 7.485225e-04, 9.534468e-04; the order-2 open ends continue
@@ -45,8 +52,11 @@ PINNED_L1 = {
     # with SSP-RK2: 1.124662e-05, 1.456206e-05, 4.009362e-04
     "macdonald_subcritical": 1.115085e-05,
     "macdonald_supercritical": 1.466350e-05,
-    "macdonald_transcritical": 4.276137e-04,      # mostly the jump
-    "sampson": 2.521324e-03,        # 2.631085e-03 with the first form of the tall-bottom bound
+    # mostly the jump; 4.276137e-04 before the bore limiter (+1.8%: the jump moves into place)
+    "macdonald_transcritical": 4.354854e-04,
+    # 2.631085e-03 with the first form of the tall-bottom bound; 2.521324e-03 before the bore
+    # limiter
+    "sampson": 2.521812e-03,
 }
 LAKE_AT_REST_L1 = 1e-15          # measured 5.3e-17: the lake at rest is kept to round-off
 # LeVeque's perturbation has no exact solution: the crest max(H) - 1 of the waves at t_end

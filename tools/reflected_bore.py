@@ -4,6 +4,7 @@
         [--ns 400,800,1600,3200] [--n-ref 12800] [--limiter mc] [--t 2.5] [--clawpack]
         [--option NAME=VALUE ...]
     PYTHONPATH=. python tools/reflected_bore.py --energy [--balances ...] [--orders ...] [--ns ...]
+    PYTHONPATH=. python tools/reflected_bore.py --wall K [--ns ...] [--option NAME=VALUE ...]
 
 Scene (``scene()``): domain [0, 10], walls, water at rest h = 1 on x < 3, dry elsewhere, bed
 ``Z = clip(x - 6, 0, 2)`` (a 1:1 slope up to a plateau at 2 = u^2/2g of the dam-break tip,
@@ -28,6 +29,8 @@ bore jump is inside). Printed per balance, order and n:
 - ``over``: the largest ``H - H(x_f + 0.35)`` over ``(x_f + 4 dx, x_f + 0.3)`` behind the run's
   own front ``x_f`` (the post-shock overshoot; the converged solution decreases there, by 0.002).
 
+``--wall K`` prints only the wall bore's TV excess (``wall_bore_tv_excess``: uniform flow into
+a wall on a flat bed, the reflected bore's exact jump) at K random depths and Froude numbers.
 ``--energy`` prints only the total energy ``E(t)/E(0)`` at t = 0.5, 1, ..., 3 per run.
 """
 import argparse
@@ -119,6 +122,35 @@ def measure(n, ref, part, **options):
             "front": front, "shore": shore, "h": h}
 
 
+def wall_bore(h0, u0, g=9.81):
+    """Uniform flow ``(h0, u0 > 0)`` reflected by a wall: the bore height ``h1`` with
+    ``u0 = (h1 - h0) sqrt(g (h0 + h1) / (2 h0 h1))`` (Rankine–Hugoniot, water at rest behind
+    it), by bisection, and its speed ``s = -h0 u0 / (h1 - h0)``."""
+    def jump(h1):
+        return (h1 - h0) * np.sqrt(g * (h0 + h1) / (2.0 * h0 * h1))
+    lo, hi = h0, 2.0 * h0
+    while jump(hi) < u0:
+        hi *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if jump(mid) < u0 else (lo, mid)
+    return hi, -h0 * u0 / (hi - h0)
+
+
+def wall_bore_tv_excess(h0, froude, n, **options):
+    """The wall bore on a flat bed (domain [0, 40], walls, uniform ``h0`` and ``u0 = Fr
+    sqrt(g h0)`` toward the right wall): TV of h over ``[x_bore - 2, 40]`` at t = 1.5 against
+    the exact jump ``h1 - h0``, minus 1 (the left wall's rarefaction stays left of x = 17)."""
+    length, t = 40.0, 1.5
+    u0 = froude * np.sqrt(9.81 * h0)
+    h1, s = wall_bore(h0, u0)
+    sim = sphsw_ti.Simulation((0.0, length), n, h0=h0, hu0=h0 * u0, bc="wall", **options)
+    sim.run(t)
+    st = sim.state()
+    part = st["x"] > length + s * t - 2.0
+    return np.sum(np.abs(np.diff(st["h"][part]))) / (h1 - h0) - 1.0
+
+
 def clawpack_reference(n_ref, t_end=T_END):
     import os
     import sys
@@ -138,6 +170,8 @@ def main():
     ap.add_argument("--t", type=float, default=T_END)
     ap.add_argument("--clawpack", action="store_true")
     ap.add_argument("--energy", action="store_true", help="only E(t)/E(0), t = 0.5 ... 3")
+    ap.add_argument("--wall", type=int, default=0, metavar="K",
+                    help="only the wall bore's TV excess at K random (h0, Fr) (seed 11)")
     ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
                     help="another Options field for every run and the reference (flux=rusanov, "
                          "cfl=0.45, banks=False, ...)")
@@ -151,6 +185,13 @@ def main():
             extra[name] = value
     sphsw_ti.init("cpu")
     ns = [int(v) for v in a.ns.split(",")]
+    if a.wall:
+        rng = np.random.default_rng(11)
+        for h0, fr in zip(rng.uniform(0.3, 2.0, a.wall), rng.uniform(0.3, 1.5, a.wall)):
+            ex = [wall_bore_tv_excess(h0, fr, n, limiter=a.limiter, **extra) for n in ns]
+            print(f"wall bore h0 {h0:.3f} Fr {fr:.3f} h1/h0 {wall_bore(h0, fr * np.sqrt(9.81 * h0))[0] / h0:.2f}:"
+                  f" TV excess at n = {a.ns}: " + " ".join(f"{v:+.1%}" for v in ex), flush=True)
+        return
     if a.energy:
         times = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
         for bal in a.balances.split(","):
