@@ -16,7 +16,10 @@ Pair values: free surface ``H = h + Z`` (``Z`` shifted so that its minimum is 0)
 (1 where ``H = 0``), ``u = hu/h`` (desingularized below ``1e-10 max h0``); dry banks (a dry
 member at or above the wet member's free surface: ``F^H = 0``, ``F^Hu = g H_w^2/2``, the wet
 member's ``X`` and ``H``); at order 2 ``H, u, X`` of both members extrapolated to the pair
-midpoint with limited slopes (mc or minmod of the two one-sided differences) and clipped to
+midpoint with limited slopes (mc or minmod of the two one-sided differences; ``H`` and ``u``
+by ``bore_limiter`` where the stencil ``(i-1, i, i+1)`` is a moving bore: ``|h2 - h0| > 0.1
+min h``, ``min h > 0.1 max h``, ``min h > 1e-3 max h0``, ``u0 - u2 > |h2 - h0| sqrt(g (h0 +
+h2) / (2 h0 h2)) / 2``, ``|h2 u2 - h0 u0| > |h2 - h0| sqrt(g (h0 + h2) / 2) / 4``) and clipped to
 the pair's interval, except in bank pairs and where a slope stencil holds a particle with
 ``h <= 1e-6 max h0``; the flux (HLL or Rusanov) of the reconstructed states; ``X`` and ``H``
 upwinded by the sign of ``F^H``.
@@ -79,6 +82,21 @@ def limiter(name: str, a, b):
     return np.where(same, out, 0.0)
 
 
+def moving_bore(s, h, u):
+    """Where the stencil ``(i - 1, i, i + 1)`` of particles ``1 .. size - 2`` is a moving bore
+    (the module docstring's five conditions)."""
+    h0, h1, h2, u0, u2 = h[:-2], h[1:-1], h[2:], u[:-2], u[2:]
+    h_min = np.minimum(np.minimum(h0, h1), h2)
+    dh = np.abs(h2 - h0)
+    ok = (dh > 0.1 * h_min) & (h_min > 0.1 * np.maximum(np.maximum(h0, h1), h2))
+    ok &= h_min > 1e-3 * s.h_scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        jump_u = dh * np.sqrt(s.g * (h0 + h2) / (2.0 * h0 * h2))
+        ok &= u0 - u2 > 0.5 * jump_u
+        ok &= np.abs(h2 * u2 - h0 * u0) > 0.25 * dh * np.sqrt(0.5 * s.g * (h0 + h2))
+    return ok
+
+
 def flux(name: str, HL, uL, HR, uR, g):
     """Two-point flux of the flat system in ``(H, Hu)``: HLL (Davis speeds) or Rusanov."""
     cL, cR = np.sqrt(g * HL), np.sqrt(g * HR)
@@ -115,6 +133,7 @@ class Scheme:
     h_scale: float = 1.0        # max h0 of the scene the simulation was built with
     x_ratio: float = 1.5        # X_ij <= x_ratio X*_ij (docs/tall_topography.md); None: off
     balance: str = "rest"       # "moving": moving_rates (docs/fully_well_balanced.md)
+    bore_limiter: str | None = "minmod"     # H and u at moving bores (order 2); None: limiter
 
     @property
     def K(self):
@@ -263,6 +282,10 @@ def rates(s: Scheme, h, hu, Z):
         for name, q in (("H", H), ("u", u), ("X", X)):
             sl = np.zeros_like(q)
             sl[1:-1] = limiter(s.limiter, q[2:] - q[1:-1], q[1:-1] - q[:-2])
+            if s.bore_limiter is not None and name != "X":
+                bore = moving_bore(s, he, u)
+                sl[1:-1] = np.where(bore, limiter(s.bore_limiter, q[2:] - q[1:-1],
+                                                  q[1:-1] - q[:-2]), sl[1:-1])
             slope[name] = sl
         near = np.zeros(he.size, dtype=bool)
         near[1:-1] = np.minimum(np.minimum(he[:-2], he[1:-1]), he[2:]) <= 1e-6 * s.h_scale
