@@ -74,7 +74,7 @@ GPU_BACKENDS = ("cuda", "vulkan", "metal", "opengl", "gles", "amdgpu", "dx11", "
 @dataclass(frozen=True)
 class SolverParts:
     """The scene's compiled parts, for tools that build their own kernels from the solver's
-    ``ti.func``\ s (``bench_profile``'s phase loops): the ``lattice`` (fields and run scalars),
+    ``ti.func`` functions (``bench_profile``'s phase loops): the ``lattice`` (fields and run scalars),
     the pair ``operator``, the ``stepper`` (its kernels ``advance_serial``, ``step_parallel``).
     Read only: writing them bypasses ``set_state`` and the run's checks. ``owner`` keeps the
     simulation alive while the parts are held."""
