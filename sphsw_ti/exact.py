@@ -307,6 +307,21 @@ def _shock_speed_locus(h, hr, g):
     return (h - hr) * math.sqrt(0.5 * g * (1.0 / h + 1.0 / hr))
 
 
+def wall_bore(h0, u0, g=9.81):
+    """Uniform flow ``(h0, u0 > 0)`` against a wall on a flat bed: the bore it reflects,
+    ``(h1, s)``, water at rest behind it. ``h1`` solves ``u0 = (h1 - h0) sqrt(g/2 (1/h1 +
+    1/h0))`` (the Hugoniot locus through ``(h0, 0)``, seen from the water at rest), by
+    bisection; the bore moves away from the wall at ``s = -h0 u0 / (h1 - h0)`` (mass)."""
+    h0, u0, g = float(h0), float(u0), float(g)
+    if not (h0 > 0.0 and u0 > 0.0):
+        raise ValueError(f"wall_bore needs h0 > 0 and u0 > 0, got h0={h0}, u0={u0}")
+    hi = 2.0 * h0
+    while _shock_speed_locus(hi, h0, g) < u0:
+        hi *= 2.0
+    _, h1 = _bisect(lambda h: u0 - _shock_speed_locus(h, h0, g), h0, hi)
+    return h1, -h0 * u0 / (h1 - h0)
+
+
 def step_dam_break_states(h_left, h_right, z_step, g=9.81):
     """Constant states of the dam break over a step, water at rest on both sides: depth
     ``h_left`` on ``Z = 0`` (x < x_step), ``h_right`` on ``Z = z_step`` (x > x_step), both wet,

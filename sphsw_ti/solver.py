@@ -128,17 +128,17 @@ class HybridSolver:
 
     def __init__(self, lattice, scheme: Scheme):
         self.lattice, self.scheme = lattice, scheme
-        flux = FLUXES[scheme.flux] if isinstance(scheme.flux, str) else scheme.flux
-        limiter = LIMITERS[scheme.limiter] if isinstance(scheme.limiter, str) else scheme.limiter
-        bore_limiter = (LIMITERS[scheme.bore_limiter] if isinstance(scheme.bore_limiter, str)
-                        else scheme.bore_limiter)
-        self.op = PairOperator(real=lattice.real, g=scheme.g, flux=flux, limiter=limiter,
+
+        def named(table, value):            # a name from Options, or the user's own object
+            return table[value] if isinstance(value, str) else value
+        self.op = PairOperator(real=lattice.real, g=scheme.g, flux=named(FLUXES, scheme.flux),
+                               limiter=named(LIMITERS, scheme.limiter),
                                order=scheme.order, flat=scheme.flat, wet=scheme.wet,
                                banks=scheme.banks, abs_sum=float(sum(scheme.coefficients)),
                                scene=lattice, source=scheme.source,
                                x_ratio=scheme.x_ratio, balance=scheme.balance,
                                predicted=scheme.predicted,
-                               bore_limiter=bore_limiter)
+                               bore_limiter=named(LIMITERS, scheme.bore_limiter))
         self.sources = None
         if scheme.sources is not None and scheme.sources.active:
             from .sources import SourceTerms

@@ -279,11 +279,11 @@ def rates(s: Scheme, h, hu, Z):
     u = velocity(s, he, hue)
     if s.order == 2:           # slopes of (H, u, X) at every particle with both neighbours
         slope = {}
+        bore = moving_bore(s, he, u) if s.bore_limiter is not None else None
         for name, q in (("H", H), ("u", u), ("X", X)):
             sl = np.zeros_like(q)
             sl[1:-1] = limiter(s.limiter, q[2:] - q[1:-1], q[1:-1] - q[:-2])
-            if s.bore_limiter is not None and name != "X":
-                bore = moving_bore(s, he, u)
+            if bore is not None and name != "X":
                 sl[1:-1] = np.where(bore, limiter(s.bore_limiter, q[2:] - q[1:-1],
                                                   q[1:-1] - q[:-2]), sl[1:-1])
             slope[name] = sl

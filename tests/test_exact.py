@@ -74,6 +74,21 @@ def test_dam_break_conserves_mass_and_momentum_balance(hr):
 STEP_CASES = [(1.0, 0.3, 0.2), (2.0, 0.5, 0.4), (1.0, 0.6, -0.1)]
 
 
+def test_wall_bore_satisfies_rankine_hugoniot_over_random_flows():
+    """Random depths and Froude numbers: the reflected bore conserves mass and momentum across
+    its jump, ``s [h] = [h u]`` and ``s [h u] = [h u^2 + g h^2 / 2]``, water at rest behind."""
+    rng = np.random.default_rng(5)
+    for h0, fr in zip(rng.uniform(1e-3, 10.0, 20), rng.uniform(0.01, 5.0, 20)):
+        u0 = fr * math.sqrt(G * h0)
+        h1, s = exact.wall_bore(h0, u0, G)
+        assert h1 > h0 and s < 0.0
+        assert s * (h1 - h0) == pytest.approx(-h0 * u0, rel=1e-12)
+        momentum = 0.5 * G * h1 * h1 - (h0 * u0 * u0 + 0.5 * G * h0 * h0)
+        assert s * (-h0 * u0) == pytest.approx(momentum, rel=1e-12)
+    with pytest.raises(ValueError, match="wall_bore needs h0 > 0 and u0 > 0"):
+        exact.wall_bore(1.0, 0.0)
+
+
 @pytest.mark.parametrize("hl,hr,dz", STEP_CASES)
 def test_step_dam_break_jump_relations(hl, hr, dz):
     """Rarefaction invariant, the energy-conserving standing wave at the step (q and Bernoulli

@@ -39,6 +39,7 @@ import ast
 import numpy as np
 
 import sphsw_ti
+from sphsw_ti import exact
 
 T_END = 2.5
 DOMAIN = (0.0, 10.0)
@@ -122,28 +123,13 @@ def measure(n, ref, part, **options):
             "front": front, "shore": shore, "h": h}
 
 
-def wall_bore(h0, u0, g=9.81):
-    """Uniform flow ``(h0, u0 > 0)`` reflected by a wall: the bore height ``h1`` with
-    ``u0 = (h1 - h0) sqrt(g (h0 + h1) / (2 h0 h1))`` (Rankine–Hugoniot, water at rest behind
-    it), by bisection, and its speed ``s = -h0 u0 / (h1 - h0)``."""
-    def jump(h1):
-        return (h1 - h0) * np.sqrt(g * (h0 + h1) / (2.0 * h0 * h1))
-    lo, hi = h0, 2.0 * h0
-    while jump(hi) < u0:
-        hi *= 2.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if jump(mid) < u0 else (lo, mid)
-    return hi, -h0 * u0 / (hi - h0)
-
-
 def wall_bore_tv_excess(h0, froude, n, **options):
     """The wall bore on a flat bed (domain [0, 40], walls, uniform ``h0`` and ``u0 = Fr
     sqrt(g h0)`` toward the right wall): TV of h over ``[x_bore - 2, 40]`` at t = 1.5 against
     the exact jump ``h1 - h0``, minus 1 (the left wall's rarefaction stays left of x = 17)."""
     length, t = 40.0, 1.5
     u0 = froude * np.sqrt(9.81 * h0)
-    h1, s = wall_bore(h0, u0)
+    h1, s = exact.wall_bore(h0, u0)
     sim = sphsw_ti.Simulation((0.0, length), n, h0=h0, hu0=h0 * u0, bc="wall", **options)
     sim.run(t)
     st = sim.state()
@@ -189,7 +175,7 @@ def main():
         rng = np.random.default_rng(11)
         for h0, fr in zip(rng.uniform(0.3, 2.0, a.wall), rng.uniform(0.3, 1.5, a.wall)):
             ex = [wall_bore_tv_excess(h0, fr, n, limiter=a.limiter, **extra) for n in ns]
-            print(f"wall bore h0 {h0:.3f} Fr {fr:.3f} h1/h0 {wall_bore(h0, fr * np.sqrt(9.81 * h0))[0] / h0:.2f}:"
+            print(f"wall bore h0 {h0:.3f} Fr {fr:.3f} h1/h0 {exact.wall_bore(h0, fr * np.sqrt(9.81 * h0))[0] / h0:.2f}:"
                   f" TV excess at n = {a.ns}: " + " ".join(f"{v:+.1%}" for v in ex), flush=True)
         return
     if a.energy:
