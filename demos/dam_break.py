@@ -8,7 +8,7 @@ mass drift stays at round-off. Keys as in ``sphsw view``; click to drop extra wa
     python demos/dam_break.py --offscreen out/dam_break --gif
 """
 from sphsw_ti import cases
-from sphsw_ti.viewer import Viewer, demo_main
+from sphsw_ti.viz.viewer import Viewer, demo_main
 
 
 def make(show_window):

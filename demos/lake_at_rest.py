@@ -18,8 +18,8 @@ import numpy as np
 import taichi as ti
 
 from sphsw_ti import Simulation, problems
-from sphsw_ti.render import Renderer, Scene, scene_of
-from sphsw_ti.viewer import Viewer, demo_main
+from sphsw_ti.viz.render import Renderer, Scene, scene_of
+from sphsw_ti.viz.viewer import Viewer, demo_main
 
 N, DOMAIN = 400, (0.0, 2.0)
 

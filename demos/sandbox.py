@@ -11,7 +11,7 @@ round-off however much you pour. Offscreen, three scripted drops stand in for th
 import numpy as np
 
 import sphsw_ti
-from sphsw_ti.viewer import Viewer, add_water, demo_main
+from sphsw_ti.viz.viewer import Viewer, add_water, demo_main
 
 
 def valley(x):

@@ -9,7 +9,7 @@ period the surface is back where it started. The receding water leaves real film
     python demos/thacker.py --offscreen out/thacker --gif
 """
 from sphsw_ti import cases
-from sphsw_ti.viewer import Viewer, demo_main
+from sphsw_ti.viz.viewer import Viewer, demo_main
 
 PERIOD = cases.load(cases.find("thacker")).t_end     # the case's t_end is one period
 

@@ -12,7 +12,7 @@ def taichi_cpu():
 @pytest.fixture(scope="session")
 def ggui():
     """Skips a test that needs GGUI when no Vulkan device exists (every GGUI test uses this)."""
-    from sphsw_ti import render
+    from sphsw_ti.viz import render
     if not render.ggui_available():
         pytest.skip(f"GGUI needs Vulkan, none here ({render.ggui_reason()}); "
                     "apt-get install mesa-vulkan-drivers for a software one")
@@ -22,9 +22,9 @@ def ggui():
 @pytest.fixture()
 def refuse_build(monkeypatch):
     """Makes building a solver or acquiring fields fail: bad input must be refused before."""
-    from sphsw_ti import lattice, solver
-
+    from sphsw_ti.runtime import pool
+    from sphsw_ti.run import solver
     def refuse(*args, **kwargs):
         raise AssertionError("the solver must not be built from invalid input")
-    monkeypatch.setattr(solver, "HybridSolver", refuse)
-    monkeypatch.setattr(lattice.POOL, "acquire", refuse)
+    monkeypatch.setattr(solver, "Solver", refuse)
+    monkeypatch.setattr(pool.POOL, "acquire", refuse)

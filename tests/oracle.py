@@ -1,7 +1,7 @@
 """A second, independent implementation of the scheme's rates and time steps, in numpy.
 
 Written from the formulas (``docs/scheme.md`` §2, ``docs/scheme_notes.md`` §1–3, the docstrings
-of ``sphsw_ti/operator.py``, ``stepper.py``, ``boundary.py``, ``fluxes.py``, ``limiters.py``),
+of ``sphsw_ti/scheme/``, ``stepping/``, ``boundaries/ghosts.py``),
 whole arrays at a time, not by following the Taichi sweeps: every pair ``(L, L + k)`` of the
 lattice is evaluated once for each offset ``k``, and a particle's rate is
 
@@ -39,6 +39,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+# the thresholds are the solver's (the oracle restates the formulas, not the constants)
+from sphsw_ti.scheme.base import BORE_COMPRESSION, BORE_DEPTH, BORE_JUMP, BORE_SPEED, BORE_WET
 
 EPS = float(np.finfo(np.float64).eps)
 
@@ -88,12 +91,12 @@ def moving_bore(s, h, u):
     h0, h1, h2, u0, u2 = h[:-2], h[1:-1], h[2:], u[:-2], u[2:]
     h_min = np.minimum(np.minimum(h0, h1), h2)
     dh = np.abs(h2 - h0)
-    ok = (dh > 0.1 * h_min) & (h_min > 0.1 * np.maximum(np.maximum(h0, h1), h2))
-    ok &= h_min > 1e-3 * s.h_scale
+    ok = (dh > BORE_JUMP * h_min) & (h_min > BORE_WET * np.maximum(np.maximum(h0, h1), h2))
+    ok &= h_min > BORE_DEPTH * (1e-6 * s.h_scale)        # BORE_DEPTH shore depths
     with np.errstate(divide="ignore", invalid="ignore"):
         jump_u = dh * np.sqrt(s.g * (h0 + h2) / (2.0 * h0 * h2))
-        ok &= u0 - u2 > 0.5 * jump_u
-        ok &= np.abs(h2 * u2 - h0 * u0) > 0.25 * dh * np.sqrt(0.5 * s.g * (h0 + h2))
+        ok &= u0 - u2 > BORE_COMPRESSION * jump_u
+        ok &= np.abs(h2 * u2 - h0 * u0) > BORE_SPEED * dh * np.sqrt(0.5 * s.g * (h0 + h2))
     return ok
 
 

@@ -32,4 +32,4 @@ def run_scene(name, t_end=0.5, **options):
     sim.run(t_end)
     st = sim.state()
     return {"h": st["h"], "hu": st["hu"], "steps": st["steps"], "backend": sim.backend,
-            "sweep": sim.sweep, "loop": sim.loop, "integrator": sim.integrator}
+            "assembly": sim.assembly, "loop": sim.loop, "integrator": sim.integrator}

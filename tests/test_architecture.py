@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import lattice
-
+from sphsw_ti.io import results, runner
+from sphsw_ti.runtime import pool
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import RUNS, SCENES, run_scene  # noqa: E402
 
@@ -34,7 +34,7 @@ def test_the_gpu_shaped_sweep_runs_on_vulkan_with_the_cpu_bits(scene, tmp_path_f
         assert proc.returncode == 0, proc.stderr[-2000:]
     vk = np.load(out)
     for label, options in RUNS.items():
-        cpu = run_scene(scene, sweep="particle", loop="parallel", **options)
+        cpu = run_scene(scene, assembly="particle", loop="parallel", **options)
         hancock = cpu["integrator"] == "hancock"
         for key in ("h", "hu", "steps"):
             if hancock and key != "steps":
@@ -48,8 +48,8 @@ def test_the_gpu_shaped_sweep_runs_on_vulkan_with_the_cpu_bits(scene, tmp_path_f
 
 @pytest.mark.parametrize("scene", sorted(SCENES))
 def test_window_and_particle_sweeps_give_the_same_bits(scene):
-    window = run_scene(scene, sweep="window", loop="serial", integrator="ssprk3", flux="rusanov")
-    particle = run_scene(scene, sweep="particle", loop="parallel", integrator="ssprk3", flux="rusanov")
+    window = run_scene(scene, assembly="window", loop="serial", integrator="ssprk3", flux="rusanov")
+    particle = run_scene(scene, assembly="particle", loop="parallel", integrator="ssprk3", flux="rusanov")
     assert window["steps"] == particle["steps"] > 50
     assert np.array_equal(window["h"], particle["h"]) and np.array_equal(window["hu"], particle["hu"])
 
@@ -83,18 +83,18 @@ def test_memory_and_time_per_instance_stay_flat_over_50_simulations():
 
 def test_the_pool_keeps_a_bounded_number_of_free_lattices():
     sims = [sphsw_ti.Simulation((0.0, 1.0), 123, h0=1.0) for _ in range(4)]
-    key = sims[0]._lattice.key
-    assert len({id(s._lattice) for s in sims}) == 4      # live scenes never share fields
+    key = sims[0]._fields.key
+    assert len({id(s._fields) for s in sims}) == 4      # live scenes never share fields
     del sims
     gc.collect()
-    assert len(lattice.POOL.free[key]) == lattice.POOL_KEEP
+    assert len(pool.POOL.free[key]) == pool.POOL_KEEP
 
 
 def test_nothing_outside_the_solver_reads_its_internals():
-    own = re.compile(r"sphsw_ti/(solver|simulation|operator|sweep|stepper|lattice)\.py$")
-    reach = re.compile(r"\.solver\.[A-Za-z_]|\bsim\._[a-z]|\._lattice\b")
+    own = re.compile(r"sphsw_ti/run/(solver|simulation|ensemble)\.py$")
+    reach = re.compile(r"\.solver\.[A-Za-z_]|\bsim\._[a-z]|\._fields\b")
     offenders = []
-    for path in sorted(list((ROOT / "sphsw_ti").glob("*.py")) + list((ROOT / "demos").glob("*.py"))):
+    for path in sorted(list((ROOT / "sphsw_ti").rglob("*.py")) + list((ROOT / "demos").glob("*.py"))):
         rel = path.relative_to(ROOT).as_posix()
         if own.search(rel):
             continue
@@ -107,11 +107,12 @@ def test_nothing_outside_the_solver_reads_its_internals():
 def test_a_run_is_reproduced_from_the_options_its_results_record(tmp_path):
     """The results JSON used to drop shore_walls, g, specialize and pairs_once."""
     import json
-    from sphsw_ti import cases, runner
-    from sphsw_ti.options import Options
+    from sphsw_ti import cases
+    from sphsw_ti.io import runner
+    from sphsw_ti.run.options import Options
     case = cases.load(cases.find("ritter")).with_options(banks=False, g=9.7, integrator="ssprk3")
     first = runner.run_case(case, n=120)
-    _, json_path = runner.save_results(first, tmp_path)
+    _, json_path = results.save_results(first, tmp_path)
     recorded = json.loads(json_path.read_text())["options"]
     assert set(recorded) == set(Options.names())
     again = runner.run_case(dataclasses.replace(case, options=Options.from_mapping(recorded)), n=120)
@@ -123,7 +124,8 @@ def test_a_run_is_reproduced_from_the_options_its_results_record(tmp_path):
     (dict(banks="False"), "banks must be True or False"),
     (dict(shore_walls=True), "renamed to 'banks'"),
     (dict(max_retries=2.5), "max_retries must be an integer"),
-    (dict(sweep="gpu"), "sweep must be one of"),
+    (dict(assembly="gpu"), "assembly must be one of"),
+    (dict(sweep="window"), "renamed to 'assembly'"),
     (dict(flux=3), "flux must be one of"),
 ])
 def test_options_refuse_what_they_cannot_mean(bad, message):
@@ -133,8 +135,7 @@ def test_options_refuse_what_they_cannot_mean(bad, message):
 
 def test_a_users_own_flux_and_limiter_objects_run():
     import taichi as ti
-    from sphsw_ti import fluxes
-
+    from sphsw_ti.scheme import fluxes
     @ti.func
     def my_flux(H_L, u_L, c_L, H_R, u_R, c_R, g):
         return fluxes.rusanov(H_L, u_L, c_L, H_R, u_R, c_R, g)
@@ -160,15 +161,15 @@ def test_scenes_that_differ_in_data_share_the_compiled_solver():
                                   hu0=0.0, bc=({"discharge": [(0.0, 0.0), (1.0, peak)]},
                                                {"height": [(0.0, depth), (1.0, depth)]}))
         parts = sim.parts
-        assert parts.lattice.shore_depth[None] == pytest.approx(1e-6 * (depth - Z).max(), rel=1e-12)
-        floors.add(parts.lattice.lam_floor[None])
+        assert parts.fields.shore_depth[None] == pytest.approx(1e-6 * (depth - Z).max(), rel=1e-12)
+        floors.add(parts.fields.lam_floor[None])
         sim.run(0.01)
         assert np.isfinite(sim.state()["h"]).all()
         solvers.add(id(sim.solver))
         if k == 0:
-            built = lattice.POOL.built
+            built = pool.POOL.built
         del sim, parts
         gc.collect()
-    assert lattice.POOL.built == built        # scenes 1-3 built no lattice
+    assert pool.POOL.built == built        # scenes 1-3 built no lattice
     assert len(solvers) == 1, solvers         # and compiled nothing new
     assert len(floors) == 4 and min(floors) > 0.0     # each with its own step floor

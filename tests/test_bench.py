@@ -5,11 +5,12 @@ import csv
 import numpy as np
 import pytest
 
-from sphsw_ti import bench, bench_scenes
-
-# No run on 2 cores exceeds this (the fastest measured: 65 M particle-steps/s, README): a
-# timing above it means the timed call did not run the steps.
-FASTEST = 1e10
+from sphsw_ti.bench import driver as bench
+from sphsw_ti.bench import reference
+from sphsw_ti.bench import scenes as bench_scenes
+# About 10x the fastest measured on these 2 cores (the poster's scheme at n = 1e6: 110 M
+# particle-steps/s): a timing above it means the timed call did not run the steps.
+FASTEST = 1e9
 
 
 def read(path):
@@ -99,19 +100,19 @@ def test_skip_point_times_both_paths_and_compares_their_bits(monkeypatch):
     work = row["n"] * row["steps"]
     assert work / row["general_s"] < FASTEST and work / row["specialized_s"] < FASTEST, row
     assert row["speedup"] == pytest.approx(row["general_s"] / row["specialized_s"])
-    # the same work either way (README: fixed dt 0.99x / 1.10x): far from a broken timer's ratio
-    assert 0.2 < row["speedup"] < 5.0, row
+    # the same work either way (measured 0.99x / 1.10x): far from a broken timer's ratio
+    assert 0.5 < row["speedup"] < 2.0, row
 
 
 @pytest.mark.slow
 def test_wave_reference_converges_and_the_peer_runs_it_periodic():
     """The smooth wave's errors fall at second order for both solvers (the reference is the
     package's own fine solution: a wrong one would stall the errors of the peer)."""
-    from sphsw_ti.peer import peer_available, pyclaw_point
+    from sphsw_ti.bench.peer import peer_available, pyclaw_point
     ours = [bench.sphsw_point("wave", n, dict(bench.BASELINE), repeats=1)["L1"] for n in (50, 100, 200)]
     assert np.all(np.log2(np.array(ours[:-1]) / ours[1:]) >= 1.8), ours   # measured 1.92, 2.12
     if peer_available(".")[0]:
-        claw = [pyclaw_point("wave", n, 2, repeats=1)["L1"] for n in (50, 100, 200)]
+        claw = [pyclaw_point("wave", n, 2, reference.problem_errors, repeats=1)["L1"] for n in (50, 100, 200)]
         assert np.all(np.log2(np.array(claw[:-1]) / claw[1:]) >= 1.7), claw   # measured 1.77, 2.06
 
 
@@ -124,7 +125,7 @@ def test_frame_rate_point_parses_the_live_view_bench(ggui):
 
 # ----------------------------------------------------------------------------- issue 11's problems
 def _claw():
-    from sphsw_ti.peer import peer_available
+    from sphsw_ti.bench.peer import peer_available
     return peer_available(".")[0]
 
 
@@ -136,32 +137,32 @@ def test_quick_variants_hold_both_balances():
 def test_cell_means_are_block_means_and_keep_the_integral():
     rng = np.random.default_rng(11)
     v = rng.random(120)
-    assert np.allclose(bench_scenes.cell_means(v, (0.0, 2.0), 30), v.reshape(30, 4).mean(axis=1))
-    m = bench_scenes.cell_means(v, (0.0, 2.0), 7)            # 7 does not divide 120
+    assert np.allclose(reference.cell_means(v, (0.0, 2.0), 30), v.reshape(30, 4).mean(axis=1))
+    m = reference.cell_means(v, (0.0, 2.0), 7)            # 7 does not divide 120
     assert m.sum() * 2.0 / 7 == pytest.approx(v.sum() * 2.0 / 120, rel=1e-13)
     assert v.min() <= m.min() and m.max() <= v.max()
 
 
 def test_leveque_error_is_zero_on_its_reference_and_relative_to_the_perturbation(monkeypatch):
-    monkeypatch.setattr(bench_scenes, "LEVEQUE_REFERENCE_N", 400)   # cheap; the bench's is 12800
-    monkeypatch.setattr(bench_scenes, "_leveque_reference", {})
-    ref = bench_scenes.leveque_reference()
+    monkeypatch.setattr(reference, "LEVEQUE_REFERENCE_N", 400)   # cheap; the bench's is 12800
+    monkeypatch.setattr(reference, "_leveque_reference", {})
+    ref = reference.leveque_reference()
     assert ref["n"] == 400 and ref["solver"].startswith("pyclaw" if _claw() else "sphsw_ti")
     H0 = bench_scenes._case("leveque").parameters["H0"]
     for n in (400, 100):
         x = (np.arange(n) + 0.5) * 2.0 / n
         Href = ref["H"].reshape(n, -1).mean(axis=1)
-        assert bench_scenes.leveque_errors(x, Href)["error"] == pytest.approx(0.0, abs=1e-12)
+        assert reference.leveque_errors(x, Href)["error"] == pytest.approx(0.0, abs=1e-12)
         dH = 1e-4 * np.random.default_rng(n).standard_normal(n)
-        got = bench_scenes.leveque_errors(x, Href + dH)
+        got = reference.leveque_errors(x, Href + dH)
         assert got["error"] == pytest.approx(np.abs(dH).sum() / np.abs(Href - H0).sum(), rel=1e-9)
         assert got["L1"] == pytest.approx(np.abs(dH).mean(), rel=1e-9)
     # the hump where it started (t = 0) is far from the two waves of t = 0.2: error > 1
     setup = bench_scenes._case("leveque").setup()
     H_start = setup.h0(x) + setup.topography(x)
-    assert bench_scenes.problem_errors("leveque", x, setup.h0(x), setup.topography(x), 0.2)["error"] > 1.0
+    assert reference.problem_errors("leveque", x, setup.h0(x), setup.topography(x), 0.2)["error"] > 1.0
     with pytest.raises(ValueError, match="centres"):
-        bench_scenes.leveque_errors(x + 0.001, H_start)
+        reference.leveque_errors(x + 0.001, H_start)
 
 
 def test_step_error_is_against_the_exact_step_solution():
@@ -171,17 +172,17 @@ def test_step_error_is_against_the_exact_step_solution():
     assert np.array_equal(setup.topography(x), np.where(x >= 0.0, 0.2, 0.0))
     assert np.array_equal(setup.h0(x), np.where(x >= 0.0, 0.3, 1.0))
     h = exact.step_dam_break(x, 1.0, 1.0, 0.3, 0.2)[0]
-    assert bench_scenes.problem_errors("step", x, h, setup.topography(x), 1.0)["L1"] == 0.0
+    assert reference.problem_errors("step", x, h, setup.topography(x), 1.0)["L1"] == 0.0
     # the flat dam break of the same depths is not the step's solution
     flat = exact.dam_break(x, 1.0, 1.0, 0.3, 0.0)[0]
-    err = bench_scenes.problem_errors("step", x, flat, setup.topography(x), 1.0)
+    err = reference.problem_errors("step", x, flat, setup.topography(x), 1.0)
     assert err["L1"] > 1e-2 and err["error"] == err["L1"]
 
 
 def test_peer_solvers_augmented_on_the_step_unchanged_elsewhere():
     if not _claw():
         pytest.skip("clawpack not installed")
-    from sphsw_ti.peer import _fwave_solver_name
+    from sphsw_ti.bench.peer import _fwave_solver_name
     names = {p: _fwave_solver_name(p) for p in bench.PROBLEMS}
     assert names == {"stoker": "shallow_bathymetry_fwave_1D", "wave": "shallow_bathymetry_fwave_1D",
                      "bump": "shallow_bathymetry_fwave_1D", "bump_sub": "shallow_bathymetry_fwave_1D",
@@ -189,8 +190,8 @@ def test_peer_solvers_augmented_on_the_step_unchanged_elsewhere():
 
 
 def test_quick_bench_on_the_step_and_leveque_sets_both_balances_beside_clawpack(tmp_path, monkeypatch):
-    monkeypatch.setattr(bench_scenes, "LEVEQUE_REFERENCE_N", 800)
-    monkeypatch.setattr(bench_scenes, "_leveque_reference", {})
+    monkeypatch.setattr(reference, "LEVEQUE_REFERENCE_N", 800)
+    monkeypatch.setattr(reference, "_leveque_reference", {})
     # order 1, forward Euler: the same plumbing at a quarter of order 2's compile time
     monkeypatch.setattr(bench, "BASELINE", {**bench.BASELINE, "order": 1, "integrator": "euler"})
     result = bench.run_bench(tmp_path, quick=True, problems=["step", "leveque"], sizes=[40, 80],

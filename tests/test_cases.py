@@ -9,8 +9,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from sphsw_ti import cases, exact, problems, smoothing
-
+from sphsw_ti import cases, exact, problems
+from sphsw_ti.discretization import kernels, lattice
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BASE = 'description = "x"\nproblem = "dam_break"\nn = 50\nt_end = 1\n'
 
@@ -130,7 +130,7 @@ def test_thacker_period_follows_g(tmp_path):
 def test_a_problem_from_a_module_of_ones_own(tmp_path, monkeypatch):
     (tmp_path / "my_problems.py").write_text(textwrap.dedent("""
         import numpy as np
-        from sphsw_ti.problems import Setup
+        from sphsw_ti.io.problems import Setup
 
         def slope(depth=0.5, tilt=0.1, g=9.81):
             return Setup(lambda x: tilt * x, lambda x: np.full_like(x, depth),
@@ -150,7 +150,7 @@ def test_a_problem_from_a_module_of_ones_own(tmp_path, monkeypatch):
     assert sim.mass_drift() < 1e-12
     for problem, pattern in (("my_problems:nope", "no callable 'nope'"),
                              ("no_such_module_xyz:f", "cannot import module 'no_such_module_xyz'"),
-                             ("my_problems:broken", "must return a sphsw_ti.problems.Setup")):
+                             ("my_problems:broken", "must return a sphsw_ti.io.problems.Setup")):
         with pytest.raises(cases.CaseError, match=pattern):
             cases.load(write(tmp_path, text.replace("my_problems:slope", problem)
                              .replace("depth = 0.3", "")))
@@ -180,7 +180,7 @@ def test_parameters_up_to_the_limit_load(tmp_path, dtype):
 def test_non_finite_profiles_name_the_profile(tmp_path, monkeypatch):
     (tmp_path / "bad_profiles.py").write_text(textwrap.dedent("""
         import numpy as np
-        from sphsw_ti.problems import Setup
+        from sphsw_ti.io.problems import Setup
         def nan_depth():
             return Setup(lambda x: 0 * x, lambda x: np.where(x > 0.5, np.nan, 1.0), lambda x: 0 * x,
                          domain=(0.0, 1.0))
@@ -213,7 +213,7 @@ def test_every_domain_either_loads_or_names_domain(tmp_path, exponent):
     except cases.CaseError as exc:
         assert "domain" in str(exc)
         return
-    grad = smoothing.lattice_gradient("bell", 2.0, (case.domain[1] - case.domain[0]) / case.n)
+    grad = lattice.lattice_gradient("bell", 2.0, (case.domain[1] - case.domain[0]) / case.n)
     assert all(math.isfinite(c) and c > 0 for c in grad.coefficients)
 
 
@@ -233,22 +233,22 @@ def test_output_times_outside_the_run_are_errors(tmp_path, times, pattern):
         cases.load(write(tmp_path, BASE + f"output_times = {times}\n"))
 
 
-@pytest.mark.parametrize("kernel", sorted(smoothing.KERNELS))
+@pytest.mark.parametrize("kernel", sorted(kernels.KERNELS))
 def test_kappa_message_states_the_range_that_works(kernel):
-    low = smoothing.min_kappa(kernel)
-    smoothing.lattice_gradient(kernel, low, 0.1)                # the bound itself works
+    low = kernels.min_kappa(kernel)
+    lattice.lattice_gradient(kernel, low, 0.1)                # the bound itself works
     below = np.nextafter(low, 0.0)
     if below > 1.0:
         with pytest.raises(ValueError, match=rf"needs kappa in \[{low!r}, 16\]"):
-            smoothing.lattice_gradient(kernel, below, 0.1)
+            lattice.lattice_gradient(kernel, below, 0.1)
     for kappa in np.linspace(low, 16.0, 40):                    # everything above works
-        grad = smoothing.lattice_gradient(kernel, kappa, 0.1)
+        grad = lattice.lattice_gradient(kernel, kappa, 0.1)
         assert grad.reach >= 1 and all(c > 0 for c in grad.coefficients)
 
 
 def test_bell_kappa_just_above_one_says_the_true_bound():
     with pytest.raises(ValueError) as info:
-        smoothing.lattice_gradient("bell", 1.0001, 0.1)
-    low = smoothing.min_kappa("bell")
+        lattice.lattice_gradient("bell", 1.0001, 0.1)
+    low = kernels.min_kappa("bell")
     assert 1.0006 < low < 1.0008      # exp(-1/(1 - q^2)) underflows for 1/(1 - q^2) > ~700
     assert f"needs kappa in [{low!r}, 16]" in str(info.value) and "kappa > 1" not in str(info.value)

@@ -1,13 +1,14 @@
 """The sphsw command and case files, end to end."""
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from sphsw_ti import cases, cli
-
+from sphsw_ti import cases
+from sphsw_ti.cli import commands as cli
 CASES = cases.bundled()
 
 
@@ -43,17 +44,17 @@ def test_cli_list():
 
 
 @pytest.mark.parametrize("text, key", [
-    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nn = 50\nt_end = 1\ncolour = 1\n', "colour"),
-    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nn = 50\nt_end = 1\n[solver]\nspeed = 2\n', "speed"),
-    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nn = 50\nt_end = 1\n[parameters]\nwidth = 2\n', "width"),
-    ('description = "x"\nproblem = "volcano"\ndomain = [0, 1]\nn = 50\nt_end = 1\n', "volcano"),
-    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nt_end = 1\n', "n"),
-    ('this is not toml', "TOML"),
+    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nn = 50\nt_end = 1\ncolour = 1\n', "unknown key 'colour'; allowed: "),
+    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nn = 50\nt_end = 1\n[solver]\nspeed = 2\n', "unknown key 'speed' in [solver]; allowed: "),
+    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nn = 50\nt_end = 1\n[parameters]\nwidth = 2\n', "unknown parameter 'width' for problem 'dam_break'"),
+    ('description = "x"\nproblem = "volcano"\ndomain = [0, 1]\nn = 50\nt_end = 1\n', "problem must be one of ["),
+    ('description = "x"\nproblem = "dam_break"\ndomain = [0, 1]\nt_end = 1\n', "missing key 'n'"),
+    ('this is not toml', "not valid TOML: "),
 ])
 def test_invalid_case_files_fail_with_one_line(tmp_path, text, key):
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    with pytest.raises(cases.CaseError, match=key):
+    with pytest.raises(cases.CaseError, match=re.escape(key)):
         cases.load(path)
     err = tmp_path / "err"
     assert cli.main(["run", str(path), "--out", str(err)]) == 2

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti.fluxes import FLUXES
-from sphsw_ti.integrators import STAGE_WEIGHTS
+from sphsw_ti.scheme.fluxes import FLUXES
+from sphsw_ti.stepping.integrators import STAGE_WEIGHTS
 
 # Relative mass changes, bounds ~10x the largest measured (f64, CPU, 2026-12-13): the dam
 # breaks 7.1e-16 (pairwise rows), step rejection 1.8e-16, Thacker at order 2 5.0e-16, the

@@ -3,8 +3,8 @@ forward Euler) and the second-order option (MUSCL along pairs, MC limiter, kappa
 import numpy as np
 import pytest
 
-from sphsw_ti import cases, runner
-
+from sphsw_ti import cases
+from sphsw_ti.io import runner
 FIRST_ORDER = dict(order=1, kappa=3.0, integrator="euler")       # the poster's scheme
 SECOND_ORDER = dict(order=2, kappa=2.0, limiter="mc", integrator="ssprk2")
 

@@ -4,9 +4,9 @@ friction and cfl in one ensemble), and bad members are refused by name before an
 import numpy as np
 import pytest
 
-from sphsw_ti import ensemble
-from sphsw_ti.ensemble import Ensemble
-from sphsw_ti.simulation import Simulation
+from sphsw_ti.run import ensemble
+from sphsw_ti.run.ensemble import Ensemble
+from sphsw_ti.run.simulation import Simulation
 
 N = 48
 DOMAIN = (0.0, 1.0)
@@ -64,13 +64,13 @@ def check_members(members, times, **options):
         assert st["steps"][k] == ref["steps"] and st["t"][k] == ref["t"], k
         assert np.array_equal(st["h"][k], ref["h"]) and np.array_equal(st["hu"][k], ref["hu"]), k
         assert sc["rejections"][k] == sim.rejections and mass[k] == sim.mass(), k
-        assert ens._solvers[k].scheme.wet == ("wet" in sim.specialized), k
+        assert ens._solvers[k].choices.wet == ("wet" in sim.specialized), k
     return ens
 
 
 def test_members_match_single_runs():
     ens = check_members(GENERAL, (0.05, 0.15), **FIRST_ORDER)
-    assert len({s.scheme for s in ens._solvers}) == 2
+    assert len({s.choices for s in ens._solvers}) == 2
     assert np.all(ens.state()["t"] == 0.15)
 
 
@@ -79,9 +79,9 @@ def test_specialized_members_match_single_runs():
     """Every specialization, friction, a table, and a wet scene that dries (redone on the
     general path, as Simulation does) in one ensemble."""
     ens = check_members(MEMBERS, (0.05, 0.3))
-    assert len({s.scheme for s in ens._solvers}) >= 5
-    assert ensemble.prepare_member(ens.layout, 2, MEMBERS[2]).scheme.wet
-    assert not ens._solvers[2].scheme.wet        # it dried and left the wet-only path
+    assert len({s.choices for s in ens._solvers}) >= 5
+    assert ens.members[2].choices.wet           # it started on the wet-only path
+    assert not ens._solvers[2].choices.wet        # it dried and left the wet-only path
     assert np.all(ens.mass_drift()[[0, 1, 2, 6, 7]] < 1e-13)   # walls: mass kept
 
 

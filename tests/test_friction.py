@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import cases, exact, runner
-
+from sphsw_ti import cases, exact
+from sphsw_ti.io import runner
 LAWS = {"manning": 0.033, "darcy": 0.05, "chezy": 40.0, "linear": 0.01}
 
 
@@ -112,7 +112,7 @@ def thin_film(S0=0.01, n_m=0.033, h0=1e-8, t_end=200.0, every=2.0):
     was finite, and the largest ``u / u_n`` with ``u_n = h^(2/3) sqrt(S0) / n_m`` the
     friction-limited (normal-flow) velocity: ``local`` where the film is locally uniform
     (``h`` of both neighbours within 1e-3), ``global`` against the deepest film's ``u_n``.
-    Also ``tools/friction_cases.py thin_film``."""
+    Also ``experiments/friction_cases.py thin_film``."""
     sim = sphsw_ti.Simulation((0.0, 100.0), 100, topography=lambda x: S0 * (100.0 - x), h0=h0,
                               bc="transmissive", friction={"manning": n_m})
     seen = {"finite": True, "h_min": math.inf, "hu_min": math.inf, "local": 0.0, "global": 0.0}
@@ -207,7 +207,7 @@ def steady_L1(name, n, t_end):
 
 @pytest.mark.parametrize("name", ["macdonald_subcritical", "macdonald_supercritical"])
 def test_macdonald_converges_at_second_order(name):
-    """At steady state, n = 100 -> 200 (tools/friction_cases.py, t = 6000): subcritical
+    """At steady state, n = 100 -> 200 (experiments/friction_cases.py, t = 6000): subcritical
     1.16e-4 -> 3.80e-5 -> 1.13e-5 (n = 100..400, orders 1.61, 1.75), supercritical
     1.60e-4 -> 5.06e-5 -> 1.46e-5 (1.66, 1.80). The open ends continue the steady profile
     (boundary.continue_ghost); with flat ghosts the order was 1.0 (subcritical 1.9e-3 at n = 200:

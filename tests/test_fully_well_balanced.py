@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import exact, steady
-from sphsw_ti.options import Options
+from sphsw_ti import exact
+from sphsw_ti.equations import steady
+from sphsw_ti.run.options import Options
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import oracle  # noqa: E402
@@ -308,7 +309,7 @@ def _step_run(n, order=2):
 def test_step_dam_break_takes_the_energy_conserving_states():
     """balance="moving" (order 2, n = 400) puts the states next to the step on the
     energy-conserving standing wave (0.7622 | 0.5270); balance="rest" converges to 0.7669 |
-    0.5244 (tools/fully_well_balanced.py step)."""
+    0.5244 (experiments/fully_well_balanced.py step)."""
     st = exact.step_dam_break_states(**STEP)
     l1, (h1, h2) = _step_run(400)
     print(f"\nstep, moving, order 2, n = 400: L1 {l1:.2e}, h next to the step {h1:.5f} | {h2:.5f}")
@@ -352,7 +353,7 @@ def test_order2_transient_over_the_bump_converges_at_order_2(kind):
     t = 1.5; supercritical flow over a Gaussian, q and h in, t = 0.5), moving balance, the
     default integrator (MUSCL-Hancock: these scenes start wet): the self-convergence error
     |h_n - block mean of h_2n|_1 falls at order >= 1.8 from n = 100 to 800. Measured
-    (``tools/fully_well_balanced.py transient``): sub 1.94 2.10 2.12, super 2.26 2.24 2.08
+    (``experiments/fully_well_balanced.py transient``): sub 1.94 2.10 2.12, super 2.26 2.24 2.08
     (SSP-RK2 gave 1.72 on the supercritical one)."""
     L, ns = 25.0, (100, 200, 400, 800, 1600)
     hs = {}

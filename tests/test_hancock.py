@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import bench_scenes, runner
-
+from sphsw_ti.bench import scenes as bench_scenes
+from sphsw_ti.io import runner
 N = 200
 
 
@@ -59,7 +59,7 @@ def test_window_and_particle_sweeps_and_loops_give_the_same_bits():
     states = []
     for sweep, loop in (("window", "serial"), ("particle", "parallel"), ("window", "parallel")):
         sim = sphsw_ti.Simulation((0.0, 10.0), N, topography=bed, bc="wall", integrator="hancock",
-                                  sweep=sweep, loop=loop,
+                                  assembly=sweep, loop=loop,
                                   h0=lambda x: np.maximum(np.where(x < 4.0, 1.6, 0.9) - bed(x), 0.0))
         sim.run(0.5)
         st = sim.state()

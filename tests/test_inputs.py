@@ -61,6 +61,29 @@ def test_bad_input_names_the_parameter(override, message, refuse_build):
         sphsw_ti.Simulation(**{**GOOD, **override})
 
 
+SCENE_KEYS = ("topography", "h0", "hu0", "bc", "friction", "rain", "infiltration", "cfl")
+
+
+@pytest.mark.parametrize("override, message", BAD + [(dict(n=10 ** 9), "n must be in [6, 2e8]"),
+                                                     (dict(sweep="window"), "unknown option 'sweep' (renamed to 'assembly')")])
+def test_an_ensemble_refuses_each_bad_input_as_a_simulation_does(override, message, refuse_build,
+                                                                  monkeypatch):
+    """The same input and the same error through Simulation and through an Ensemble member
+    (whose scene keys are named with the member): one validation for both (run.scene)."""
+    from sphsw_ti.run import ensemble
+    monkeypatch.setattr(ensemble.POOL, "acquire", lambda **shape: (_ for _ in ()).throw(
+        AssertionError("no ensemble fields may be built from invalid input")))
+    member = {k: v for k, v in override.items() if k in SCENE_KEYS}
+    shared = {k: v for k, v in override.items() if k not in SCENE_KEYS}
+    with pytest.raises(ValueError) as sim_error:
+        sphsw_ti.Simulation(**{**GOOD, **override})
+    with pytest.raises(ValueError) as ens_error:
+        sphsw_ti.Ensemble([member], **{**GOOD, **shared})
+    prefix = "member 0: " if member else ""
+    assert str(ens_error.value) == prefix + str(sim_error.value)
+    assert str(sim_error.value).startswith(message)
+
+
 def test_good_input_of_each_form_is_accepted():
     x = (np.arange(50) + 0.5) * 0.2
     sim = sphsw_ti.Simulation(**GOOD, topography=np.sin(x), h0=lambda x: 2.0 - np.sin(x), hu0=0,
@@ -107,7 +130,7 @@ def test_the_particle_sweep_gives_the_window_sweeps_bits(options):
     for sweep in ("window", "particle"):
         sim = sphsw_ti.Simulation((0.0, 10.0), 300, topography=lambda x: 0.3 * np.cos(x) + 0.2 * (x > 6),
                                   h0=lambda x: np.where(x < 4.0, 1.5, 0.0), bc=("wall", "transmissive"),
-                                  sweep=sweep, **options)
+                                  assembly=sweep, **options)
         sim.run(0.5)
         runs.append(sim.state())
     assert np.array_equal(runs[0]["h"], runs[1]["h"]) and np.array_equal(runs[0]["hu"], runs[1]["hu"])
@@ -122,7 +145,7 @@ def test_rejected_steps_give_the_same_bits_in_every_loop_and_pair_sweep():
         sim = sphsw_ti.Simulation((0.0, 50.0), 200, topography=lambda x: 0.002 * x,
                                   h0=lambda x: np.where(x < 20.0, 1.0, 0.0), bc="wall",
                                   flux="rusanov", integrator="ssprk3", order=1, kappa=3.0,
-                                  loop=loop, sweep=sweep)
+                                  loop=loop, assembly=sweep)
         sim.run(3.0)
         runs.append((sim.state(), int(sim.rejections)))
     assert runs[0][1] > 0

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti.limiters import LIMITERS
-from sphsw_ti.smoothing import KERNELS
+from sphsw_ti.scheme.limiters import LIMITERS
+from sphsw_ti.discretization.kernels import KERNELS
 
 H0 = 2.0
 # Bounds about 10x the largest value measured over each test's runs (f64, CPU, 2026-12-13):

@@ -4,8 +4,10 @@ import json
 import numpy as np
 import pytest
 
-from sphsw_ti import cases, measured, runner
-from sphsw_ti.lattice import POOL
+from sphsw_ti import cases
+from sphsw_ti.io import profiles as measured
+from sphsw_ti.io import results, runner
+from sphsw_ti.runtime.pool import POOL
 
 BASE = '''description = "a measured channel"
 problem = "open_channel"
@@ -54,7 +56,7 @@ def test_a_case_reads_its_bed_and_hydrograph_and_records_gauges(tmp_path):
     assert g["h"].shape == (2, 3) and g["t"].tolist() == [0.0, 5.0]
     assert np.allclose(g["H"][-1], np.interp(g["x"], st["x"], sim.state()["h"] + sim.state()["Z"]))
     assert res["mass_balance"]["relative"] <= 1e-12 and res["boundary_flux"]["left"]["in"] > 0
-    npz, js = runner.save_results(res, tmp_path / "out")
+    npz, js = results.save_results(res, tmp_path / "out")
     z = np.load(npz)
     assert z["gauge_H"].shape == (2, 3)
     rows = (tmp_path / "out" / "c_gauges.csv").read_text().splitlines()

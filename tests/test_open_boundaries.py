@@ -18,8 +18,9 @@ import pytest
 import taichi as ti
 
 import sphsw_ti
-from sphsw_ti import boundary, exact
-from sphsw_ti.lattice import POOL
+from sphsw_ti import exact
+from sphsw_ti.boundaries import series, specs
+from sphsw_ti.runtime.pool import POOL
 
 G_ = 9.81
 H0 = 1.5
@@ -194,7 +195,7 @@ def test_mass_balance_with_time_dependent_inflow_and_outflow_closes_to_round_off
 
 
 def test_a_callable_value_gives_the_same_bits_however_the_run_is_split():
-    """The callable is sampled on a fixed grid (boundary.TimeSeries): run(t) in one call and in
+    """The callable is sampled on a fixed grid (series.TimeSeries): run(t) in one call and in
     rounds of 7 steps give the same bits; its error against the exact function is second order."""
     def q(t):
         return 1.0 + 0.5 * np.sin(t / 3.0)
@@ -219,14 +220,14 @@ def test_a_callable_value_gives_the_same_bits_however_the_run_is_split():
     # passes the boundary's differences on less smoothly: a finding); SSP-RK2, reading at sample
     # points: 5.2e-6; Hancock with its ghosts at t instead of t + dt/2: 2.3e-4. Against the
     # bound tau^2/8 max|q''| = 2.1e-5 on q and 9.2e-4 between cfl 0.9 and 0.45
-    fine = make(boundary.TimeSeries("discharge", func=q, sample_dt=tau / 16)).run(40.0)
+    fine = make(series.TimeSeries("discharge", func=q, sample_dt=tau / 16)).run(40.0)
     diff = np.max(np.abs(one["h"] - fine.state()["h"]))
     assert diff <= 4 * tau ** 2 / 8 * 0.5 / 9.0, diff
 
 
 @ti.kernel
 def _fill(stepper: ti.template(), t: ti.f64):
-    stepper.fill_ghosts(stepper.lattice.h, stepper.lattice.hu, t)
+    stepper.ghosts.fill(stepper.fields.h, stepper.fields.hu, t)
 
 
 def _ghost(bc, h_e, hu_e, side, *, far=None, t=0.0):
@@ -241,7 +242,7 @@ def _ghost(bc, h_e, hu_e, side, *, far=None, t=0.0):
     sim.set_state(np.full(n, far[0]), np.full(n, far[1]), far_field=True)
     sim.set_state(np.full(n, h_e), np.full(n, hu_e))
     parts = sim.parts
-    lat = parts.lattice
+    lat = parts.fields
     lat.bc_events_left[None] = lat.bc_events_right[None] = 0
     _fill(parts.stepper, t)
     hg, qg = lat.h.to_numpy(), lat.hu.to_numpy()
@@ -291,11 +292,11 @@ def test_table_values_are_interpolated_at_the_stage_time_in_the_kernel():
 
 
 def test_the_combined_spec_is_parsed_and_a_mismatch_is_reported_once():
-    left, right = boundary.parse_bc(({"discharge": 2.0, "height": 0.5}, "transmissive"))
-    assert left.kind == boundary.DISCHARGE_HEIGHT and left.label == {"discharge": 2.0, "height": 0.5}
+    left, right = specs.parse_bc(({"discharge": 2.0, "height": 0.5}, "transmissive"))
+    assert left.kind == specs.DISCHARGE_HEIGHT and left.label == {"discharge": 2.0, "height": 0.5}
     sim = _ghost.sims[str(({"discharge": 25.0567, "height": 2.0}, {"height": 1.0}))]
-    sim._lattice.bc_events_left[None] = 4
-    sim._lattice.bc_events_right[None] = 0
+    sim._fields.bc_events_left[None] = 4
+    sim._fields.bc_events_right[None] = 0
     sim._reported.clear()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -326,8 +327,8 @@ def test_bad_boundary_input_is_refused_naming_it_and_nothing_is_built(bc, match)
 def test_a_csv_hydrograph_is_read_and_a_bad_row_is_named(tmp_path):
     good = tmp_path / "q.csv"
     good.write_text("t,q\n0,1.0\n10,2.0\n")
-    assert boundary.parse_value("left", "discharge", str(good)).values.tolist() == [1.0, 2.0]
+    assert series.parse_value("left", "discharge", str(good)).values.tolist() == [1.0, 2.0]
     bad = tmp_path / "bad.csv"
     bad.write_text("t,q\n0,1.0\n10,abc\n")
     with pytest.raises(ValueError, match=r"bad.csv: row 3 must be two numbers"):
-        boundary.parse_value("left", "discharge", str(bad))
+        series.parse_value("left", "discharge", str(bad))

@@ -11,8 +11,10 @@ import time
 import numpy as np
 import pytest
 
-from sphsw_ti import cases, cli, render, runner
-
+from sphsw_ti import cases
+from sphsw_ti.cli import commands as cli
+from sphsw_ti.viz import render
+from sphsw_ti.io import results, runner
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = {**os.environ, "PYTHONPATH": ROOT}
 
@@ -38,7 +40,7 @@ def fake_results(name="demo"):
 def test_results_get_the_umask_mode_like_any_file(tmp_path, mask):
     old = os.umask(mask)
     try:
-        npz, js = runner.save_results(fake_results(), tmp_path / "out")
+        npz, js = results.save_results(fake_results(), tmp_path / "out")
         plain = tmp_path / "plain.txt"
         plain.write_text("x")
     finally:
@@ -51,8 +53,8 @@ def test_results_get_the_umask_mode_like_any_file(tmp_path, mask):
 @pytest.mark.parametrize("blocked", ["demo.json", "demo.npz"])
 def test_a_folder_in_place_of_either_result_writes_nothing(tmp_path, blocked):
     (tmp_path / blocked).mkdir()
-    with pytest.raises(runner.OutputError, match=blocked):
-        runner.save_results(fake_results(), tmp_path)
+    with pytest.raises(results.OutputError, match=blocked):
+        results.save_results(fake_results(), tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == [blocked]
 
 

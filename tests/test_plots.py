@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import cli, plots
-
+from sphsw_ti.cli import commands as cli
+from sphsw_ti.viz import plots
 sphsw_ti.init("cpu")
 
 
@@ -26,7 +26,7 @@ def test_run_frames_are_evenly_spaced_and_assembled(stoker_run):
     assert [f.name for f in frames] == [f"stoker_{k:04d}.png" for k in range(4)]
     with Image.open(frames[0]) as im:
         assert im.size == (960, 540)
-    from sphsw_ti import animate
+    from sphsw_ti.viz import animate
     assert animate.frame_count(stoker_run / "stoker.gif") == 4
     with np.load(stoker_run / "stoker.npz") as data:
         assert str(data["case"]) == "stoker" and str(data["case_path"]).endswith("stoker.toml")

@@ -1,7 +1,7 @@
 """Bores and the post-shock oscillation (issue 11, docs/fully_well_balanced.md §8).
 
 The reflected bore: a dam break onto a dry bed runs up a 1:1 slope and comes back as a bore.
-Scene and measures are tools/reflected_bore.py's: the total variation of H = h + Z between the
+Scene and measures are tests/bores.py's: the total variation of H = h + Z between the
 bore and the shoreline against the rest balance at N_REF block-averaged to n, and the largest
 |H - H_ref| there away from the front. The wall bore: uniform flow into a wall on a flat bed,
 reflected as a bore of exact height (random depth and Froude number).
@@ -9,19 +9,17 @@ reflected as a bore of exact height (random depth and Froude number).
 The MC limiter (the default) leaves a post-shock oscillation behind a moving bore whose
 amplitude does not shrink with n (the TV excess stays 13-16% at n = 400-3200 for both balances
 on the reflected bore, 19-47% behind wall bores); order 2 therefore takes ``bore_limiter``
-(minmod) on the particles that straddle a moving bore (``PairOperator._moving_bore``).
+(minmod) on the particles that straddle a moving bore (``PairScheme.moving_bore``).
 ``bore_limiter=None`` (MC everywhere) is held as a strict xfail: the tests can fail.
 """
-import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-_spec = importlib.util.spec_from_file_location("reflected_bore", ROOT / "tools" / "reflected_bore.py")
-rb = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(rb)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bores as rb  # noqa: E402
 
 N_REF = 1600
 MC_EVERYWHERE = pytest.mark.xfail(strict=True, reason="MC with no bore limiter keeps a post-"

@@ -23,8 +23,8 @@ at most 1.8%.
 import numpy as np
 import pytest
 
-from sphsw_ti import cases, runner
-
+from sphsw_ti import cases
+from sphsw_ti.io import runner
 N = 400
 REL = 0.03
 

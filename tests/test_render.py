@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import animate, cases, render
-
+from sphsw_ti import cases
+from sphsw_ti.viz import animate
+from sphsw_ti.viz import render
 sphsw_ti.init("cpu")
 BACKENDS = ["ggui", "matplotlib"]
 
@@ -129,7 +130,7 @@ def test_auto_falls_back_to_matplotlib_with_one_line(thacker, monkeypatch, capsy
 
 def test_no_vulkan_process_still_writes_frames(tmp_path):
     """A real machine without a Vulkan driver (the ICD pointed at nothing): one notice, a PNG."""
-    script = ("import sphsw_ti; from sphsw_ti import cases, render; sphsw_ti.init('cpu');"
+    script = ("import sphsw_ti; from sphsw_ti import cases; from sphsw_ti.viz import render; sphsw_ti.init('cpu');"
               "sim = cases.load(cases.find('stoker')).simulation(100);"
               f"print(render.write_frames(sim, {str(tmp_path)!r}, times=[0.5]))")
     env = {**__import__("os").environ, "VK_ICD_FILENAMES": "/nonexistent.json"}
@@ -144,7 +145,7 @@ def test_no_vulkan_process_still_writes_frames(tmp_path):
 def test_ggui_leaves_no_imgui_ini_in_the_working_directory(tmp_path, ggui):
     """GGUI's ImGui wrote imgui.ini into the user's folder when a window was destroyed."""
     script = (f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r});"
-              "import sphsw_ti; from sphsw_ti import cases, render; sphsw_ti.init('cpu');"
+              "import sphsw_ti; from sphsw_ti import cases; from sphsw_ti.viz import render; sphsw_ti.init('cpu');"
               "sim = cases.load(cases.find('stoker')).simulation(100);"
               "r = render.Renderer(sim, backend='ggui'); r.save('a.png'); r.close(); r.save('b.png')")
     proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True,

@@ -3,7 +3,8 @@ import re
 import numpy as np
 import pytest
 
-from sphsw_ti.smoothing import KERNELS, lattice_gradient
+from sphsw_ti.discretization.kernels import KERNELS
+from sphsw_ti.discretization.lattice import lattice_gradient
 
 
 @pytest.mark.parametrize("name", sorted(KERNELS))

@@ -54,7 +54,7 @@ def test_a_wet_scene_that_dries_redoes_the_run_on_the_general_path(monkeypatch, 
     # there to the shore depth; the threshold is lowered so that this scene starts as wet.
     # (MUSCL-Hancock's first step is twice as long: the film dries in it, and that step is
     # redone on the general path.)
-    monkeypatch.setattr(sphsw_ti.simulation, "WET_FRACTION", 1e-6)
+    monkeypatch.setattr(sphsw_ti.run.scene, "WET_FRACTION", 1e-6)
     film = 4e-6
     kw = dict(topography=bump, h0=lambda x: np.where(x > 6.0, 1.5, film),
               hu0=lambda x: np.where(x > 6.0, 0.0, 5.0 * film), integrator=integrator)
@@ -86,7 +86,7 @@ def test_forward_euler_in_place_across_chunks(options):
     """n spans three chunks of the sweep: the in-place update reads its neighbours' halos."""
     kw = dict(topography=bump, h0=lambda x: np.where(x < 4.0, 1.5, 0.0), integrator="euler",
               n=20_000, t_end=1e9, **options)
-    runs = [sphsw_ti.Simulation((0.0, 10.0), kw["n"], bc="wall", loop=loop, sweep=sweep,
+    runs = [sphsw_ti.Simulation((0.0, 10.0), kw["n"], bc="wall", loop=loop, assembly=sweep,
                                 topography=bump, h0=kw["h0"], integrator="euler", **options)
             for loop, sweep in (("serial", "window"), ("parallel", "window"), ("serial", "particle"))]
     for sim in runs:

@@ -4,8 +4,6 @@ import numpy as np
 import pytest
 
 from sphsw_ti import cases
-
-
 def _steady(name, **solver):
     case = cases.load(cases.find(name)).with_options(**solver)
     sim = case.simulation(400)

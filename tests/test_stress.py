@@ -1,8 +1,7 @@
 """Stress runs (sphsw_ti.stress): a fast subset here, the full sweeps behind -m slow."""
 import pytest
 
-from sphsw_ti import stress
-
+from sphsw_ti.bench import stress
 ORDERS = stress.orders()
 
 

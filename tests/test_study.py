@@ -9,8 +9,10 @@ import socket
 import numpy as np
 import pytest
 
-from sphsw_ti import cases, cli, runner, study
-
+from sphsw_ti import cases
+from sphsw_ti.cli import commands as cli
+from sphsw_ti.io import runner
+from sphsw_ti.study import sweep as study
 # L1(h) bound of the single Stoker run at n = 400 (tests/test_convergence.py, second order)
 STOKER_L1_BOUND = 2.4e-3
 FLOAT_KEYS = ("t", "steps", "rejections", "mass_drift", "L1", "Linf")
@@ -156,7 +158,6 @@ def _cluster_sweep(count, batch, tmp_path, kill):
     finally:
         client.close()
         client.cluster.close()
-    assert distributed is not None
     return case, points, local, remote
 
 

@@ -5,23 +5,20 @@ upwind member weighted a thin member's ``H u = hu / X``, a diffusion eigenvalue
 ``-cfl / X_thin`` per step; the pair fraction is now bounded by ``X_RATIO`` times the upwind
 member's fraction above the pair's higher bottom.
 """
-import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import operator
-
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("spike_stability", ROOT / "tools" / "spike_stability.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    sys.path.insert(0, str(ROOT / "tests"))
+    import linearization
+    return linearization
 
 
 def spiky(seed, n=96):
@@ -122,22 +119,21 @@ def test_linearization_before_and_after():
     for kernel, kappa in (("bell", 2.0), ("cubic_spline", 3.0)):
         before = tool.Scheme(Z, 1.0, kernel=kernel, kappa=kappa, xpair="upwind")
         after = tool.Scheme(Z, 1.0, kernel=kernel, kappa=kappa, xpair="hr",
-                            ratio=operator.X_RATIO)
+                            ratio=sphsw_ti.Options().fraction_cap)
         # before: the diffusion eigenvalue -cfl / X_spike, |1 - 0.9 / 0.01| = 89
         assert tool.worst_pattern(before, h, hu, [0.9])[0][0] == pytest.approx(89.0, rel=1e-4)
         assert tool.worst_pattern(after, h, hu, [0.9])[0][0] <= 1.0 + 1e-9
 
 
-def test_same_bits_where_the_bound_is_inactive(monkeypatch):
+def test_same_bits_where_the_bound_is_inactive():
     """On a smooth bump (the bottom rises less than a third of the depth per pair) the bound
     never acts: the same bits as the scheme without it."""
-    def run():
+    def run(**options):
         sim = sphsw_ti.Simulation((0, 25), 200, topography=lambda x: np.maximum(0, 0.2 - 0.05 * (x - 10) ** 2),
                                   h0=lambda x: np.where(x < 5, 2.0, 1.5) - np.maximum(0, 0.2 - 0.05 * (x - 10) ** 2),
-                                  order=1, kappa=3.0)
+                                  order=1, kappa=3.0, **options)
         sim.run(2.0)
         return sim.state()
     fixed = run()
-    monkeypatch.setattr(operator, "X_RATIO", None)
-    old = run()
+    old = run(fraction_cap=None)
     assert np.array_equal(fixed["h"], old["h"]) and np.array_equal(fixed["hu"], old["hu"])

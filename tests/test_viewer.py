@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import sphsw_ti
-from sphsw_ti import render, viewer
-
+from sphsw_ti.viz import render
+from sphsw_ti.viz import viewer
 sphsw_ti.init("cpu")
 
 

@@ -19,7 +19,7 @@ out = {}
 for name in SCENES:
     for label, options in RUNS.items():
         res = run_scene(name, arch="vulkan", **options)
-        assert res["backend"] == "vulkan" and res["sweep"] == "particle" and res["loop"] == "parallel", res
+        assert res["backend"] == "vulkan" and res["assembly"] == "particle" and res["loop"] == "parallel", res
         for k in ("h", "hu", "steps"):
             out[f"{name}_{label}_{k}"] = res[k]
 np.savez(sys.argv[1], **out)

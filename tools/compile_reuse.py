@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from sphsw_ti.simulation import Simulation
+from sphsw_ti.run.simulation import Simulation
 
 
 def main(depths=(2.0, 1.7, 2.3, 1.9, 2.1)):

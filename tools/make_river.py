@@ -1,6 +1,6 @@
 """Generate the river case's data files once (seeded, so they can be regenerated bit for bit):
 
-    PYTHONPATH=. python tools/make_river.py        # writes cases/river_bed.csv, cases/river_hydrograph.csv
+    pip install ".[tools]" && python tools/make_river.py   # writes cases/river_bed.csv, river_hydrograph.csv
 
 ``river_bed.csv``: a 20 km reach surveyed every 50 m: a mean fall of 2 m, pools and riffles
 (a few random long waves), survey noise, and three drops of 0.3-0.6 m (old weirs) over a few

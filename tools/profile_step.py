@@ -4,9 +4,9 @@
 """
 import sys
 
-from sphsw_ti import runtime
-from sphsw_ti.bench import _table
-from sphsw_ti.bench_profile import COLUMNS, profile_rows
+from sphsw_ti.runtime import backend as runtime
+from sphsw_ti.bench.driver import _table
+from sphsw_ti.bench.profile import COLUMNS, profile_rows
 
 if __name__ == "__main__":
     runtime.init("cpu")

@@ -1,0 +1,1 @@
+"""The bench: accuracy and speed against Clawpack, throughput, stress runs."""

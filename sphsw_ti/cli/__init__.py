@@ -1,0 +1,4 @@
+"""The ``sphsw`` command."""
+from .commands import main
+
+__all__ = ["main"]

@@ -1,0 +1,1 @@
+"""The shallow-water equations: exact solutions and discrete moving steady states."""

@@ -1,0 +1,1 @@
+"""Input and output: case files, named problems, measured profiles and results files."""

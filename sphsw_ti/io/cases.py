@@ -1,0 +1,410 @@
+"""Case files (TOML): a problem, a lattice, boundaries, output times and solver options.
+
+    description = "Stoker dam break"
+    problem = "dam_break"                # or "module:function" for a problem of your own
+    n = 400
+    t_end = 3.0                          # optional where the problem has a natural one
+    output_times = [1.0, 2.0, 3.0]       # optional, default the problem's, else [t_end]
+    domain = [0.0, 50.0]                 # optional: default the problem's own domain
+    bc = ["wall", "wall"]                # optional: default the problem's (e.g. the bump's q)
+    [parameters]                         # the problem's keyword arguments
+    h_left = 2.0
+    [solver]                             # solver options (sphsw_ti.Options)
+    flux = "hll"
+    [topography]                         # optional: a measured bed (and initial h or H, hu)
+    file = "bed.csv"                     # CSV x,Z[,h|H][,hu] or .npz, next to the case file
+    [gauges]                             # optional: t, h, hu, H at these positions
+    x = [100.0, 900.0]
+    every = 60.0                         # seconds (the run lands on them), or every_steps = k;
+                                         # default: at the output times
+
+Boundary values (``bc``) may be tables ``{discharge = [[t, q], ...]}`` or CSV files
+``{discharge = "hydrograph.csv"}`` (read next to the case file), see ``boundaries/specs.py``.
+
+Every key is checked on load; an unknown key is an error that names it. The bundled cases are
+package data (``sphsw_ti.case_files``, mapped from the checkout's ``cases/`` folder) found with
+``importlib.resources``, so they travel with an installed package.
+
+``find(name)``: a name ending in ``.toml`` or containing a path separator is a file path;
+any other name is a bundled case, even when a file or folder of that name exists in the
+current directory (write ``./stoker`` or ``stoker.toml`` for a local file).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.resources
+import math
+import os
+import sys
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..boundaries.specs import parse_bc_series
+from ..discretization.lattice import UniformLattice
+from ..run.options import Options
+from ..run.simulation import Simulation
+from ..sources import specs as sources
+from . import problems
+from . import profiles as measured
+
+TOP_KEYS = {"description", "problem", "domain", "n", "t_end", "output_times", "bc",
+            "parameters", "solver", "friction", "rain", "infiltration", "topography", "gauges"}
+GAUGE_KEYS = {"x", "every", "every_steps"}
+REQUIRED = ("description", "problem", "n")
+DATA_PACKAGE = "sphsw_ti.case_files"
+CASES_DIR = Path(__file__).resolve().parents[2] / "cases"   # a source checkout's folder
+
+
+class CaseError(ValueError):
+    """A case file that cannot be used; the message says which file and key."""
+
+
+def bundled_root():
+    """Where the bundled cases live: the ``sphsw_ti.case_files`` package data (an installed
+    package), else the source checkout's ``cases/`` folder (run from a checkout without an
+    install)."""
+    try:
+        return importlib.resources.files(DATA_PACKAGE)
+    except ModuleNotFoundError:
+        return CASES_DIR
+
+
+@dataclass
+class Case:
+    name: str
+    description: str
+    problem: str
+    domain: tuple
+    n: int
+    t_end: float
+    output_times: list
+    bc: object
+    parameters: dict = field(default_factory=dict)
+    options: Options = field(default_factory=Options)   # the [solver] table, validated
+    source: object = None     # the file it was read from (a path or a package resource)
+    friction: object = None   # [friction] {law = coefficient}, default the problem's
+    rain: object = None       # rain = rate or [rain] times/rates, default the problem's
+    infiltration: object = None
+    profile: object = None    # a measured.Profile from [topography] file
+    gauges: dict = None       # {"x": [...], "every": seconds or None, "every_steps": k or None}
+    base: str = None          # the folder the case's data files are read from
+    data: dict = None         # the case file's tables as read (what a results file records)
+    digest: str = None        # sha256 of the case file's text
+    files: dict = None        # {role: {"path", "sha256"}} of every data file it reads
+    allow_code: bool = False  # whether problem = "module:function" may be imported
+
+    def setup(self) -> problems.Setup:
+        return problems.make(self.problem, self.parameters, self.options.g, self.options.dtype,
+                             allow_code=self.allow_code)
+
+    def exact_status(self, setup=None) -> tuple[bool, str]:
+        """``(applies, why)``: whether the problem's exact solution is this case's. It is not
+        where the case replaces what the solution assumes: a bed or initial state from a file,
+        other boundaries, another domain, other friction, rain or infiltration."""
+        s = self.setup() if setup is None else setup
+        if s.exact is None:
+            return False, f"problem {self.problem!r} has no exact solution"
+        if self.profile is not None:
+            return False, "its [topography] file replaces the problem's bed and initial state"
+        data = self.data or {}
+        if "bc" in data and _labels(data["bc"]) != _labels(s.bc if s.bc is not None else "wall"):
+            return False, "its bc differs from the problem's"
+        if "domain" in data and s.domain is not None and tuple(self.domain) != tuple(
+                float(v) for v in s.domain):
+            return False, "its domain differs from the problem's"
+        for key in ("friction", "rain", "infiltration"):
+            if getattr(self, key) is not None and getattr(self, key) != getattr(s, key):
+                return False, f"its {key} differs from the problem's"
+        return True, "the problem's exact solution"
+
+    def with_options(self, **changes) -> "Case":
+        """The same case with other solver options (validated)."""
+        return dataclasses.replace(self, options=self.options.replace(**changes))
+
+    def check_lattice(self, n=None):
+        """The lattice ``domain``/``n`` must give a usable spacing; ``CaseError`` names ``domain``."""
+        check_lattice(self.source or self.name, self.domain, self.n if n is None else n,
+                      self.options)
+
+    def simulation(self, n=None):
+        """The ``Simulation`` this case describes, optionally at another ``n``."""
+        self.check_lattice(n)
+        return Simulation(self.domain, self.n if n is None else n, options=self.options,
+                          bc_base=self.base, **self.scene())
+
+    def scene(self) -> dict:
+        """The scene's ``Simulation`` keywords: ``topography``, ``h0``, ``hu0`` (the problem's,
+        or the profile file's where it has them), ``bc`` and the source terms."""
+        s = self.setup()
+        topography, h0, hu0 = s.topography, s.h0, s.hu0
+        if self.profile is not None:
+            topography = self.profile.topography
+            if self.profile.has("h") or self.profile.has("H"):
+                h0 = self.profile.h0
+            if self.profile.has("hu"):
+                hu0 = self.profile.hu0
+        return dict(topography=topography, h0=h0, hu0=hu0, bc=self.bc, **self.source_terms(s))
+
+    def source_terms(self, setup=None) -> dict:
+        """``friction``, ``rain``, ``infiltration``: the case's, else its problem's."""
+        s = self.setup() if setup is None else setup
+        return {k: (getattr(self, k) if getattr(self, k) is not None else getattr(s, k))
+                for k in ("friction", "rain", "infiltration")}
+
+
+def _number(path, key, value, kind=float):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+            kind is int and not isinstance(value, int)):
+        raise CaseError(f"{path}: {key} must be {'an integer' if kind is int else 'a number'}, got {value!r}")
+    return kind(value)
+
+
+def check_lattice(path, domain, n, options) -> UniformLattice:
+    """The case's lattice: ``b - a`` finite, ``dx = (b - a)/n`` a normal float for which the
+    kernel's pair coefficients (``1/(kappa dx)^2``) stay finite, ``n`` within the lattice's
+    bounds (``UniformLattice.build``); else ``CaseError`` naming ``domain`` or ``n``."""
+    a, b = domain
+    if not (math.isfinite(a) and math.isfinite(b) and b > a):
+        raise CaseError(f"{path}: domain must be finite [a, b] with b > a, got [{a!r}, {b!r}]")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise CaseError(f"{path}: n must be a positive integer, got {n!r}")
+    span = b - a
+    dx = span / n
+    if not math.isfinite(span) or not (dx >= sys.float_info.min and math.isfinite(dx)):
+        raise CaseError(f"{path}: domain [{a!r}, {b!r}] with n={n} gives b-a={span:.3g}, "
+                        f"dx={dx:.3g}; b-a must be finite and dx a normal float "
+                        f"(>= {sys.float_info.min:.3g})")
+    try:
+        return UniformLattice.build(domain, n, options.kernel, options.kappa, options.order)
+    except ValueError as exc:
+        raise CaseError(f"{path}: {exc}") from None
+
+
+def _times(path, key, values):
+    if not isinstance(values, (list, tuple)) or not values:
+        raise CaseError(f"{path}: {key} must be a non-empty list of numbers")
+    out = []
+    for v in values:
+        v = _number(path, key, v)
+        if not math.isfinite(v):
+            raise CaseError(f"{path}: {key} must be finite numbers >= 0, got {v!r}")
+        out.append(v)
+    return sorted(out)
+
+
+def _read(path) -> tuple[str, str]:
+    """The text of a case file (a path or a package resource) and its display name."""
+    try:
+        return path.read_text(), str(path)
+    except FileNotFoundError:
+        raise CaseError(f"{path}: no such case file") from None
+    except IsADirectoryError:
+        raise CaseError(f"{path}: is a folder, not a case file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CaseError(f"{path}: cannot read: {exc}") from None
+
+
+def _labels(bc):
+    """A bc spec as its sides' labels (numbers compared as floats)."""
+    try:
+        return [spec.label for spec in parse_bc_series(bc)[0]]
+    except ValueError:
+        return bc
+
+
+def sha256(data) -> str:
+    return hashlib.sha256(data if isinstance(data, bytes) else data.encode()).hexdigest()
+
+
+def load(path, *, allow_code=False) -> Case:
+    """Read and validate a case file; raises ``CaseError`` naming the file and the bad key.
+    ``allow_code``: the case may name ``problem = "module:function"`` (importing it runs code)."""
+    if isinstance(path, (str, os.PathLike)):
+        path = Path(path)
+    text, _ = _read(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path}: not valid TOML: {exc}") from None
+    return from_data(data, path, allow_code=allow_code, digest=sha256(text))
+
+
+def from_data(data, path, *, base=None, allow_code=False, digest=None) -> Case:
+    """A case from its tables ``data`` (a case file's, as ``tomllib`` reads it), which name
+    their data files relative to ``base`` (default: the folder of ``path``); ``path`` names
+    the case in errors."""
+    if not isinstance(data, dict):
+        raise CaseError(f"{path}: a case must be a table of keys, got {type(data).__name__}")
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise CaseError(f"{path}: unknown key {unknown[0]!r}; allowed: {sorted(TOP_KEYS)}")
+    for key in REQUIRED:
+        if key not in data:
+            raise CaseError(f"{path}: missing key {key!r}")
+    solver = data.get("solver", {})
+    parameters = data.get("parameters", {})
+    for key, table in (("solver", solver), ("parameters", parameters)):
+        if not isinstance(table, dict):
+            raise CaseError(f"{path}: [{key}] must be a table")
+    try:
+        options = Options.from_mapping(solver, "[solver]")
+    except (TypeError, ValueError) as exc:
+        raise CaseError(f"{path}: {exc}") from None
+    problem = str(data["problem"])
+    try:
+        setup = problems.make(problem, parameters, options.g, options.dtype, allow_code=allow_code)
+    except ValueError as exc:
+        raise CaseError(f"{path}: {exc}") from None
+    except Exception as exc:  # a problem of the user's own raising anything else
+        raise CaseError(f"{path}: problem {problem!r} failed: {type(exc).__name__}: {exc}") from None
+
+    if "domain" in data:
+        domain = data["domain"]
+        if not (isinstance(domain, list) and len(domain) == 2):
+            raise CaseError(f"{path}: domain must be [a, b], got {domain!r}")
+        domain = tuple(_number(path, "domain", v) for v in domain)
+    elif setup.domain is not None:
+        domain = tuple(float(v) for v in setup.domain)
+    else:
+        raise CaseError(f"{path}: missing key 'domain' (problem {problem!r} has no default domain)")
+    if "t_end" in data:
+        t_end = _number(path, "t_end", data["t_end"])
+    elif setup.t_end is not None:
+        t_end = float(setup.t_end)
+    else:
+        raise CaseError(f"{path}: missing key 't_end' (problem {problem!r} has no default t_end)")
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise CaseError(f"{path}: t_end must be a finite number > 0, got {t_end!r}")
+    if "output_times" in data:
+        times = _times(path, "output_times", data["output_times"])
+    elif setup.output_times is not None and "t_end" not in data:
+        times = _times(path, "output_times", list(setup.output_times))
+    else:
+        times = [t_end]
+    if times[0] < 0 or times[-1] > t_end:
+        raise CaseError(f"{path}: output_times must lie in [0, t_end={t_end:g}], got "
+                        f"{times[0] if times[0] < 0 else times[-1]!r}")
+    n = _number(path, "n", data["n"], int)
+    bc = data["bc"] if "bc" in data else (setup.bc if setup.bc is not None else "wall")
+    if base is None:
+        base = path.parent if hasattr(path, "parent") else bundled_root()
+    base = Path(base) if isinstance(base, str) else base
+    try:
+        parse_bc_series(bc, base=str(base))
+    except ValueError as exc:
+        raise CaseError(f"{path}: {exc}") from None
+    files = {}
+    for side, spec in zip(("left", "right"), bc if isinstance(bc, (list, tuple)) else (bc, bc)):
+        for key, value in (spec.items() if isinstance(spec, dict) else ()):
+            if isinstance(value, str):
+                target = value if os.path.isabs(value) else base / value
+                files[f"bc {side} {key}"] = {"path": value, "sha256": sha256(Path(target).read_bytes()
+                                             if isinstance(target, str) else target.read_bytes())}
+    profile = None
+    if "topography" in data:
+        table = data["topography"]
+        if not isinstance(table, dict) or set(table) != {"file"} or not isinstance(table["file"], str):
+            raise CaseError(f"{path}: [topography] must hold one key, file = \"name.csv\" or .npz")
+        target = base / table["file"]
+        try:
+            raw = target.read_bytes()
+            files["topography"] = {"path": table["file"], "sha256": sha256(raw)}
+            if table["file"].endswith(".npz"):
+                profile = measured.load(str(target), data=raw)
+            else:
+                profile = measured.load(str(target), text=raw.decode())
+        except (OSError, ValueError) as exc:
+            why = exc if isinstance(exc, ValueError) else f"{target}: cannot read ({exc})"
+            raise CaseError(f"{path}: [topography] {why}") from None
+    gauges = None
+    if "gauges" in data:
+        table = data["gauges"]
+        unknown = sorted(set(table) - GAUGE_KEYS) if isinstance(table, dict) else ["(not a table)"]
+        if unknown or "x" not in table:
+            raise CaseError(f"{path}: [gauges] needs x = [...] and may have every or every_steps"
+                            f"{'; unknown key ' + repr(unknown[0]) if unknown else ''}")
+        xs = _times(path, "[gauges] x", table["x"]) if isinstance(table["x"], list) else None
+        if xs is None:
+            raise CaseError(f"{path}: [gauges] x must be a list of positions")
+        every = table.get("every")
+        every_steps = table.get("every_steps")
+        if every is not None and every_steps is not None:
+            raise CaseError(f"{path}: [gauges] every and every_steps exclude each other")
+        if every is not None:
+            every = _number(path, "[gauges] every", every)
+            if not every > 0:
+                raise CaseError(f"{path}: [gauges] every must be > 0, got {every!r}")
+        if every_steps is not None:
+            every_steps = _number(path, "[gauges] every_steps", every_steps, int)
+            if every_steps < 1:
+                raise CaseError(f"{path}: [gauges] every_steps must be >= 1, got {every_steps!r}")
+        a, b = domain
+        outside = [v for v in xs if not a <= v <= b]
+        if outside:
+            raise CaseError(f"{path}: [gauges] x={outside[0]:g} is outside the domain [{a:g}, {b:g}]")
+        gauges = {"x": xs, "every": every, "every_steps": every_steps}
+    case = Case(name=Path(path.name).stem, description=str(data["description"]), problem=problem,
+                domain=domain, n=n, t_end=t_end, output_times=times, bc=bc,
+                parameters=parameters, options=options, source=path, profile=profile,
+                gauges=gauges, base=str(base), friction=data.get("friction"),
+                rain=data.get("rain"), infiltration=data.get("infiltration"), data=data,
+                digest=digest, files=files, allow_code=allow_code)
+    lattice = check_lattice(path, domain, n, options)
+    _check_sources(path, case, setup, lattice.x)
+    if profile is not None:
+        a, b = domain
+        try:
+            profile.topography(np.array([a, b]))
+        except ValueError as exc:
+            raise CaseError(f"{path}: [topography] {exc} (domain [{a:g}, {b:g}])") from None
+    try:
+        problems.check_profiles(setup, lattice.x, problem, options.g, options.dtype)
+    except ValueError as exc:
+        raise CaseError(f"{path}: {exc}") from None
+    return case
+
+
+def _check_sources(path, case, setup, x):
+    """The friction, rain and infiltration of a case, parsed as the solver will (``sources``)."""
+    terms = case.source_terms(setup)
+    try:
+        sources.parse_friction(terms["friction"], x)
+        sources.parse_rain(terms["rain"], x)
+        sources.parse_infiltration(terms["infiltration"])
+    except ValueError as exc:
+        raise CaseError(f"{path}: {exc}") from None
+
+
+def _is_path(name: str) -> bool:
+    seps = [os.sep] + ([os.altsep] if os.altsep else []) + ["/"]
+    return name.endswith(".toml") or any(s in name for s in seps)
+
+
+def names() -> list[str]:
+    return [p.name[:-len(".toml")] for p in bundled()]
+
+
+def find(name_or_path):
+    """``name_or_path`` as a file when it ends in ``.toml`` or contains a path separator,
+    else the bundled case of that name (a package resource); ``CaseError`` for an unknown name."""
+    text = os.fspath(name_or_path)
+    if isinstance(name_or_path, os.PathLike) or _is_path(text):
+        return Path(text)
+    resource = bundled_root() / f"{text}.toml"
+    if resource.is_file():
+        return resource
+    hint = ""
+    if Path(text).exists():
+        hint = f"; for the local {'folder' if Path(text).is_dir() else 'file'} write ./{text}"
+    raise CaseError(f"no bundled case {text!r} (bundled: {', '.join(names())}); a file path must "
+                    f"end in .toml or contain a /{hint}")
+
+
+def bundled() -> list:
+    """The bundled case files (package resources, sorted by name)."""
+    return sorted((r for r in bundled_root().iterdir() if r.name.endswith(".toml") and r.is_file()),
+                  key=lambda r: r.name)

@@ -1,0 +1,273 @@
+"""Run a case to its output times and measure it: snapshots, mass drift, errors, gauges;
+progress on long runs (the results files are ``results.py``'s)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..run.callbacks import Gauges
+from ..run.options import Options
+from . import cases
+from .cases import Case, sha256
+
+# Refused before starting unless forced: more particle-steps than this (estimated from the
+# initial state; about an hour at the 20-25 M particle-steps/s the defaults measured on 2 cores),
+# or more frames than MAX_FRAMES.
+MAX_WORK = 1e11
+MAX_FRAMES = 10_000
+
+
+def error_norms(h, h_exact):
+    """``L1 = mean |h - h_exact|`` (the integral over the domain divided by its length) and
+    ``Linf = max |h - h_exact|``."""
+    e = np.abs(np.asarray(h) - np.asarray(h_exact))
+    e = e[np.isfinite(np.asarray(h_exact, dtype=float))]  # NaN: where an exact solution does not apply
+    return {"L1": float(e.mean()), "Linf": float(e.max())}
+
+
+def frame_times(t_final: float, count: int) -> list:
+    """``count`` evenly spaced times from 0 to ``t_final`` (just ``t_final`` for one frame)."""
+    if count <= 1:
+        return [float(t_final)]
+    return [float(t) for t in np.linspace(0.0, t_final, int(count))]
+
+
+def output_times(case: Case, t_end=None) -> tuple[float, list, list]:
+    """``(t_final, times, skipped)``: the case's output times up to ``t_final`` (the case's
+    ``t_end`` or the given one), ending at ``t_final``; ``skipped`` are those after it."""
+    t_final = case.t_end if t_end is None else float(t_end)
+    if not (math.isfinite(t_final) and t_final >= 0):
+        raise ValueError(f"t_end must be a finite number >= 0, got {t_end!r}")
+    times = [t for t in case.output_times if t <= t_final]
+    skipped = [t for t in case.output_times if t > t_final]
+    if not times or times[-1] < t_final:
+        times.append(t_final)
+    return t_final, times, skipped
+
+
+def estimate_steps(sim, t_final: float) -> float:
+    """Steps to reach ``t_final`` from the initial state: ``t lambda_max sum_k c_k / cfl``
+    (a fixed ``dt``: ``t / dt``). Waves that speed up later (a dry bed flooding) take more."""
+    if sim.options.dt is not None:
+        return t_final / sim.options.dt
+    bound = sim.dt_bound()          # 1 / (lambda_max sum c_k), infinite on a dry, still domain
+    return t_final / (max(sim.cfl, 1e-300) * bound) if math.isfinite(bound) else 0.0
+
+
+def check_budget(sim, t_final: float, frames=None, *, force=False):
+    """Refuse (``ValueError``) a run estimated above ``MAX_WORK`` particle-steps or with more
+    than ``MAX_FRAMES`` frames, unless ``force``; returns the estimated steps."""
+    steps = estimate_steps(sim, t_final)
+    if force:
+        return steps
+    if not steps * sim.n <= MAX_WORK:
+        raise ValueError(f"t_end={t_final:g} at n={sim.n} needs about {steps:.3g} steps "
+                         f"({steps * sim.n:.3g} particle-steps; the limit is {MAX_WORK:.0e}, "
+                         f"about an hour at 25 M/s); lower --t-end or --n, or pass --force")
+    if frames is not None and frames > MAX_FRAMES:
+        raise ValueError(f"--frames {frames} is over the limit of {MAX_FRAMES} frames; "
+                         f"pass --force to write them anyway")
+    return steps
+
+
+class Progress:
+    """Progress of a run on ``stream`` (default stderr): on a terminal one line rewritten in
+    place (``\\r``) every ``interval`` s once the run has lasted ``delay`` s (default 1 s);
+    otherwise plain lines (no ``\\r``, no escape codes) every ``plain_interval`` s after
+    ``delay`` (default 5 s). Each shows the simulated
+    time, the fraction done, steps and an estimate of the time left."""
+
+    def __init__(self, t_final, *, label="", stream=None, tty=None, delay=None, interval=0.5,
+                 plain_interval=10.0):
+        self.t_final, self.label = float(t_final), label
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)()) if tty is None else tty
+        self.delay = (1.0 if self.tty else 5.0) if delay is None else delay
+        self.interval = interval if self.tty else plain_interval
+        self.start = time.perf_counter()
+        self.last = None
+        self.shown = False
+
+    def text(self, t, steps, elapsed):
+        frac = t / self.t_final if self.t_final > 0 else 1.0
+        left = elapsed * (1.0 - frac) / frac if frac > 0 else math.inf
+        eta = f"about {_duration(left)} left" if math.isfinite(left) else "time left unknown"
+        return (f"{self.label}{': ' if self.label else ''}t={t:.4g}/{self.t_final:.4g} "
+                f"({100.0 * frac:.0f}%) steps={steps} elapsed {_duration(elapsed)}, {eta}")
+
+    def update(self, t, steps):
+        now = time.perf_counter()
+        elapsed = now - self.start
+        if elapsed < self.delay or (self.last is not None and now - self.last < self.interval):
+            return
+        self.last = now
+        line = self.text(t, steps, elapsed)
+        if self.tty:
+            self.stream.write("\r\033[K" + line)
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+        self.shown = True
+
+    def close(self):
+        if self.shown and self.tty:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+
+
+def _duration(seconds):
+    if seconds < 90:
+        return f"{seconds:.0f}s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f}min"
+    return f"{seconds / 3600:.1f}h"
+
+
+def advance(sim, t, progress=None, *, round_s=0.25, chunk=64, every_steps=None, on_steps=None):
+    """``sim.run(t)`` in rounds of a bounded number of steps (about ``round_s`` seconds each),
+    reporting to ``progress`` between rounds. A round stops after a step count, never at a new
+    time, so the steps and the results are the bits of one ``sim.run(t)`` (tested).
+    ``every_steps=k``: also calls ``on_steps(sim)`` whenever the step count reaches a multiple
+    of ``k`` (rounds end there; the same bits)."""
+    if progress is None and every_steps is None:
+        sim.run(t)
+        return
+    while sim.t < t:
+        t0 = time.perf_counter()
+        budget = chunk
+        if every_steps is not None:
+            budget = min(budget, every_steps - sim.steps % every_steps)
+        sim.run(t, max_steps=budget)
+        if every_steps is not None and sim.steps % every_steps == 0 and sim.t < t:
+            on_steps(sim)
+        spent = time.perf_counter() - t0
+        chunk = int(min(max(chunk * (round_s / max(spent, 1e-6)), 1), chunk * 4, 1 << 22))
+        if progress is not None:
+            progress.update(sim.t, sim.steps)
+
+
+def boundary_flux(sim) -> dict:
+    """The water through each end since the start: ``{side: {"in": .., "out": ..}}``."""
+    bal = sim.mass_balance()
+    return {side: {"in": bal["inflow_by_side"][side], "out": bal["outflow_by_side"][side]}
+            for side in ("left", "right")}
+
+
+def case_record(case: Case) -> dict:
+    """What a results file records of the case so that ``sphsw run --from`` reruns it: the
+    file's path, its hash and its tables as read, and the path and hash of each data file it
+    read (a rerun checks them)."""
+    source = case.source
+    try:
+        path = str(Path(os.fspath(source)).resolve()) if source is not None else ""
+    except TypeError:       # a package resource that is not a file path
+        path = str(source)
+    bundled = source is not None and not isinstance(source, (str, os.PathLike))
+    return {"name": case.name, "path": path, "bundled": bool(bundled), "base": case.base,
+            "sha256": case.digest, "content": case.data, "files": case.files or {},
+            "allow_code": case.allow_code}
+
+
+def case_from_results(json_path, *, allow_code=False) -> tuple[Case, dict]:
+    """The case a results JSON records (``case_record``) with the options it ran with, and its
+    ``run`` (``n``, ``t_end``, ``frames``): what ``sphsw run --from`` reruns. The data files it
+    read must be unchanged (their hashes); a ``ValueError`` names what differs."""
+    import json
+    try:
+        rec = json.loads(Path(json_path).read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"--from {json_path}: cannot read ({exc})") from None
+    except ValueError as exc:
+        raise ValueError(f"--from {json_path}: not a results JSON ({exc})") from None
+    if not isinstance(rec, dict) or not isinstance(rec.get("case_file"), dict) or "run" not in rec:
+        raise ValueError(f"--from {json_path}: not a results JSON of sphsw run (no case_file and "
+                         f"run records; written by an older version?)")
+    cf = rec["case_file"]
+    base = Path(cf["base"])
+    for role, entry in (cf.get("files") or {}).items():
+        target = Path(entry["path"]) if Path(entry["path"]).is_absolute() else base / entry["path"]
+        try:
+            digest = sha256(target.read_bytes())
+        except OSError as exc:
+            raise ValueError(f"--from {json_path}: the {role} file {target} cannot be read "
+                             f"({exc.strerror or exc})") from None
+        if digest != entry["sha256"]:
+            raise ValueError(f"--from {json_path}: the {role} file {target} changed since the "
+                             f"run (sha256 {digest[:12]}.. against {entry['sha256'][:12]}..)")
+    name = cf.get("name") or Path(json_path).stem
+    case = cases.from_data(cf["content"], Path(cf.get("path") or f"{name}.toml"), base=base,
+                           allow_code=allow_code, digest=cf.get("sha256"))
+    try:
+        options = Options.from_mapping(rec["options"], f"{json_path} options")
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"--from {json_path}: its options cannot be rebuilt ({exc}); a flux, "
+                         f"kernel or limiter of your own is recorded by name only") from None
+    return dataclasses.replace(case, options=options, name=name), rec["run"]
+
+
+def run_case(case: Case, *, n=None, t_end=None, on_output=None, frames=None, on_frame=None,
+             progress=None, sim=None) -> dict:
+    """Run ``case`` (optionally at another ``n`` or final time) and collect its results.
+
+    ``frames=K`` also calls ``on_frame(sim, k)`` at ``frame_times(t_final, K)``; the run then
+    lands on those times as well (a step is shortened there), snapshots stay at output times.
+    ``progress``: a :class:`Progress` told between rounds of steps (same results, see
+    ``advance``). ``sim``: an already built ``case.simulation(n)``.
+    """
+    setup = case.setup()
+    exact_applies, exact_why = case.exact_status(setup)
+    t_final, times, _ = output_times(case, t_end)
+    frame_at = {} if not frames else {t: k for k, t in enumerate(frame_times(t_final, frames))}
+    outputs = set(times)
+    sim = case.simulation(n) if sim is None else sim
+    snapshots, errors = [], []
+    gauges, gauge_at, every_steps = None, set(), None
+    if case.gauges:
+        gauges = Gauges(sim, case.gauges["x"])
+        gauges.record(sim)
+        if case.gauges.get("every"):
+            step = case.gauges["every"]
+            gauge_at = {k * step for k in range(1, int(t_final / step) + 1)}
+        every_steps = case.gauges.get("every_steps")
+    start = time.perf_counter()
+    for t in sorted(outputs | set(frame_at) | gauge_at):
+        advance(sim, t, progress, every_steps=every_steps,
+                on_steps=None if gauges is None else gauges.record)
+        if t in frame_at and on_frame is not None:
+            on_frame(sim, frame_at[t])
+        if gauges is not None and (t in gauge_at or t in outputs):
+            gauges.record(sim)
+        if t not in outputs:
+            continue
+        st = sim.state()
+        snapshots.append(st)
+        if exact_applies:
+            h_ex, _ = setup.exact(st["x"], st["t"])
+            errors.append({"t": st["t"], **error_norms(st["h"], h_ex)})
+        if on_output is not None:
+            on_output(sim, st)
+    if progress is not None:
+        progress.close()
+    wall = time.perf_counter() - start
+    balance = sim.mass_balance()
+    out = {"case": case.name, "n": sim.n, "steps": snapshots[-1]["steps"], "wall_time_s": wall,
+           "mass_drift": sim.mass_drift(), "mass_balance": balance,
+           "boundary_flux": boundary_flux(sim), "bc_events": [f"{s}: {t}" for s, t in sim.bc_events],
+           "errors": errors, "snapshots": snapshots,
+           "options": sim.options.to_dict(), "bc": sim.bc_labels,
+           "backend": sim.backend, "assembly": sim.assembly, "loop": sim.loop,
+           "integrator": sim.integrator,
+           "specialized": sim.specialized, "source_volumes": sim.source_volumes(),
+           "exact": {"applies": exact_applies, "why": exact_why},
+           "run": {"n": sim.n, "t_end": t_final, "output_times": sorted(outputs),
+                   "frames": frames},
+           "case_file": case_record(case)}
+    if gauges is not None:
+        out["gauges"] = gauges.arrays()
+    return out

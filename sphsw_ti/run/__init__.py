@@ -1,0 +1,1 @@
+"""The run layer: a validated scene, Simulation and Ensemble over it, and their callbacks."""

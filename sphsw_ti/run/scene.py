@@ -1,0 +1,174 @@
+"""One scene's inputs, validated once and shared by ``Simulation`` and ``Ensemble`` (an ensemble
+member is a ``Scene`` on the ensemble's lattice): the lattice, the options, the bed, the initial
+state, the boundaries and the sources, and what follows from them — the internal datum, the
+depth scale, the integrator that runs and the compile-time ``Choices``.
+
+Every check raises a ``ValueError`` that names the bad parameter and the allowed range before
+anything is allocated.
+"""
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..boundaries import ghosts
+from ..boundaries.specs import parse_bc_series, tabled
+from ..discretization.lattice import UniformLattice
+from ..scheme.base import depth_thresholds
+from ..sources import specs as source_specs
+from ..validation import magnitude_limit, profile
+from .options import Options, unknown_option
+from .solver import Choices, continues_ghosts
+
+# A scene starts as "cannot dry" (no wet/dry branches) when its shallowest particle holds at least
+# this fraction of the deepest; should one still fall to the shore depth, ``run`` redoes the call
+# on the general path, so this threshold only decides how likely that costly switch is.
+WET_FRACTION = 1e-3
+
+
+def wet_everywhere(h, h_scale) -> bool:
+    """A scene wet everywhere: every depth at least ``WET_FRACTION`` of its deepest ``h_scale``
+    (it may compile the ``wet`` path, and ``integrator="auto"`` runs MUSCL–Hancock on it)."""
+    return float(np.min(h)) >= WET_FRACTION * h_scale
+
+
+def merge_options(options, option_values: dict) -> Options:
+    """``options`` (default ``Options()``) with the keyword ``option_values`` replaced; an
+    unknown name is a ``ValueError`` naming it (and its new name where it was renamed)."""
+    options = Options() if options is None else options
+    if not isinstance(options, Options):
+        raise ValueError(f"options must be an Options, got {type(options).__name__}")
+    if option_values:
+        error = unknown_option(option_values)
+        if error is not None:
+            raise error
+        options = dataclasses.replace(options, **option_values)
+    return options
+
+
+@dataclass(frozen=True)
+class Sources:
+    """A scene's friction, rain and infiltration, parsed: the compile-time ``spec`` (None
+    without any) and the data written into the source fields."""
+    spec: object                 # sources.specs.SourceSpec, or None
+    friction: object             # per-particle k of -k |q| q / h^alpha (tau for linear), or None
+    rain: object                 # (times, rates) table, or None
+    infiltration: object         # a rate, or None
+
+    @classmethod
+    def parse(cls, x, g, *, friction=None, rain=None, infiltration=None) -> "Sources":
+        law, coef = source_specs.parse_friction(friction, x)
+        rain_table = source_specs.parse_rain(rain, x)
+        infiltration = source_specs.parse_infiltration(infiltration)
+        spec = source_specs.SourceSpec(friction=law, rain=rain_table is not None,
+                                       rain_steps=1 if rain_table is None else len(rain_table[0]),
+                                       infiltration=infiltration is not None)
+        return cls(spec if spec.active else None,
+                   None if law is None else source_specs.friction_factor(law, coef, g),
+                   rain_table, infiltration)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene (build it with ``Scene.build``)."""
+    lattice: UniformLattice
+    options: Options
+    Z: np.ndarray                # the bed in the user's datum
+    h: np.ndarray                # the initial state
+    hu: np.ndarray
+    bc: tuple                    # (left, right) BoundarySpec
+    series: dict                 # {(side, key): TimeSeries}
+    sources: Sources
+    source: object               # the pointwise source hook, or None
+
+    @classmethod
+    def build(cls, lattice: UniformLattice, options: Options, *, topography=0.0, h0=1.0,
+              hu0=0.0, bc="wall", source=None, friction=None, rain=None, infiltration=None,
+              bc_base=None) -> "Scene":
+        """Check every input on ``lattice``'s particles (``validation.profile``: a number, a
+        callable of ``x`` or an array of length ``n``; magnitudes the fluxes cannot overflow
+        on); a ``ValueError`` names the bad one."""
+        (left, right), series = parse_bc_series(bc, base=bc_base)
+        x = lattice.x
+        limit = magnitude_limit(options.g, options.dtype)
+        Z = profile("topography", topography, x, limit=limit)
+        if Z.max() - Z.min() > limit:
+            raise ValueError(f"topography must span at most {limit:g}, got {Z.max() - Z.min():.3g}")
+        h = profile("h0", h0, x, nonnegative=True, limit=limit)
+        hu = profile("hu0", hu0, x, limit=limit)
+        sources = Sources.parse(x, options.g, friction=friction, rain=rain,
+                                infiltration=infiltration)
+        if source is not None and not callable(source):
+            raise ValueError(f"source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got {source!r}")
+        return cls(lattice, options, Z, h, hu, (left, right), series, sources, source)
+
+    # ------------------------------------------------------------------ what follows
+    @property
+    def h_scale(self) -> float:
+        """The deepest initial water (1 on a dry scene): the scale of the depth thresholds."""
+        return float(self.h.max()) if self.h.max() > 0 else 1.0
+
+    @property
+    def starts_wet(self) -> bool:
+        return wet_everywhere(self.h, self.h_scale)
+
+    @property
+    def integrator(self) -> str:
+        """The integrator that runs (``Options.integrator_for``: ``"auto"`` picks by the
+        initial state)."""
+        return self.options.integrator_for(self.starts_wet)
+
+    def warn_unstable(self, stacklevel=3):
+        """A warning where the options are known to be unstable on every scene."""
+        if self.options.order == 2 and self.integrator == "euler":
+            warnings.warn("order=2 with integrator='euler' is linearly unstable: on a lake at "
+                          "rest 1e-10 noise grows to |hu| ~ 1 in 3000 steps at cfl 0.9 (5e-2 at "
+                          "cfl 0.5); use integrator='ssprk2' or 'ssprk3', or order=1",
+                          RuntimeWarning, stacklevel=stacklevel)
+
+    @property
+    def extends_ghosts(self) -> bool:
+        return continues_ghosts(self.options.order, self.options.balance)
+
+    def datum(self, Z=None) -> float:
+        """The lowest bed, the ghosts' continued bed at open ends included (``ghosts.datum``):
+        internal ``Z - datum >= 0`` keeps ``H > 0`` where wet."""
+        return ghosts.datum(self.Z if Z is None else Z, self.lattice.ghost_width(self.options.order),
+                            *self.bc, extend=self.extends_ghosts)
+
+    def ghost_bed(self, Z, z_datum, G) -> np.ndarray:
+        """The internal bed over the particles and their ghosts (``ghosts.ghost_topography``)."""
+        return ghosts.ghost_topography(Z - z_datum, G, *self.bc, extend=self.extends_ghosts)
+
+    def thresholds(self, real) -> dict:
+        return depth_thresholds(self.h_scale, real)
+
+    def lam_floor(self, Z=None, z_datum=None) -> float:
+        """The step floor (``ghosts.step_floor``) of the bed and boundaries."""
+        Z = self.Z if Z is None else Z
+        z_datum = self.datum(Z) if z_datum is None else z_datum
+        rain = self.sources.spec is not None and self.sources.spec.rain
+        return ghosts.step_floor(self.bc, Z - z_datum, self.options.g, self.series,
+                                 rain_depth=self.h_scale if rain else None)
+
+    def flags(self, real) -> dict:
+        """The specializations this scene may compile (``Options.specialize``)."""
+        allowed = set(self.options.specialize)
+        wet = "wet" in allowed and self.starts_wet
+        if wet and float(self.h.min()) <= self.thresholds(real)["shore_depth"]:
+            wet = False
+        return {"flat": "flat" in allowed and bool(np.all(self.Z == self.Z[0])), "wet": wet,
+                "fixed_step": "fixed_dt" in allowed and self.options.dt is not None}
+
+    def choices(self, assembly: str, real, *, per_member=False, **flags) -> Choices:
+        """The compile-time choices of this scene (``Choices.of``: the one plumbing point);
+        ``per_member``: the boundary values as per-member tables (an ensemble); ``flags``
+        override the specializations of ``flags(real)``."""
+        chosen = {**self.flags(real), **flags}
+        bc = tuple(tabled(spec) for spec in self.bc) if per_member else self.bc
+        return Choices.of(self.options, integrator=self.integrator, assembly=assembly,
+                          coefficients=self.lattice.coefficients, bc=bc, source=self.source,
+                          sources=self.sources.spec, **chosen)

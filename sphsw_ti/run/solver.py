@@ -1,0 +1,164 @@
+"""The solver of one scene, built from named parts over the scene's fields:
+
+- the pair scheme (``scheme``: the balance's records, pair and source terms);
+- the assembly (``assembly``: how a stage visits the pairs, ``window`` or ``particle``);
+- the ghosts and the open ends' booking (``boundaries``);
+- the sources (``sources.terms``), compiled in only when a scene has them;
+- the stepper (``stepping``: stages, step control, the kernels).
+
+``Choices`` is the one place where ``Options`` and the scene's facts meet: every part reads
+what it needs from it (never a copy), its ``*_impl`` properties are the one place a name
+becomes an implementation, and it keys the solvers compiled on a scene's fields (``build``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import taichi as ti
+
+from ..assembly import ASSEMBLIES
+from ..assembly.window import WindowAssembly
+from ..boundaries.ghosts import Ghosts
+from ..scheme import pair_scheme
+from ..scheme.fluxes import FLUXES
+from ..scheme.limiters import LIMITERS
+from ..sources.terms import SourceTerms, fields_for
+from ..stepping.integrators import PREDICTED, STAGE_WEIGHTS, stage_times
+from ..stepping.stepper import Stepper
+
+REAL = {"f64": ti.f64, "f32": ti.f32}
+
+
+def _impl(table, value):
+    """A name from ``table``, or the user's own object as it is."""
+    return table[value] if isinstance(value, str) else value
+
+
+@dataclass(frozen=True)
+class Choices:
+    """The compile-time choices of one solver (what its kernels are specialized on)."""
+    flux: object
+    limiter: object
+    bore_limiter: object            # order 2: the limiter at moving bores, or None
+    order: int
+    integrator: str                 # the one that runs (never "auto")
+    balance: str                    # "rest" | "moving"
+    banks: bool
+    fraction_cap: object            # the tall-bottom fraction bound, or None
+    g: float
+    assembly: str                   # "window" | "particle"
+    coefficients: tuple             # the lattice's pair coefficients c_k
+    bc: tuple                       # (left, right) boundaries.specs.BoundarySpec
+    flat: bool                      # specializations: a constant bed ...
+    wet: bool                       # ... no dry particle ...
+    fixed_step: bool                # ... a given dt
+    source: object = None           # the pointwise source hook (a ti.func) or None
+    sources: object = None          # sources.specs.SourceSpec (friction, rain, infiltration) or None
+
+    @classmethod
+    def of(cls, options, *, integrator, assembly, coefficients, bc, flat, wet, fixed_step,
+           source=None, sources=None) -> "Choices":
+        """The choices of ``options`` (``run.options.Options``) for a scene with these facts."""
+        return cls(flux=options.flux, limiter=options.limiter, bore_limiter=options.bore_limiter,
+                   order=options.order, integrator=integrator, balance=options.balance,
+                   banks=options.banks, fraction_cap=options.fraction_cap, g=options.g,
+                   assembly=assembly, coefficients=tuple(coefficients), bc=tuple(bc),
+                   flat=flat, wet=wet, fixed_step=fixed_step, source=source,
+                   sources=sources if sources is not None and sources.active else None)
+
+    @property
+    def flux_impl(self):
+        return _impl(FLUXES, self.flux)
+
+    @property
+    def limiter_impl(self):
+        return _impl(LIMITERS, self.limiter)
+
+    @property
+    def bore_limiter_impl(self):
+        return None if self.bore_limiter is None else _impl(LIMITERS, self.bore_limiter)
+
+    @property
+    def stage_weights(self) -> tuple:
+        return STAGE_WEIGHTS[self.integrator]
+
+    @property
+    def predicted(self) -> bool:
+        """A one-stage update from predicted states (``integrators.PREDICTED``)."""
+        return self.integrator in PREDICTED
+
+    @property
+    def ghost_width(self) -> int:
+        """Ghosts per side: the kernel's reach, plus one for order 2's slope stencils."""
+        return len(self.coefficients) + (1 if self.order == 2 else 0)
+
+    @property
+    def continues_ghosts(self) -> bool:
+        return continues_ghosts(self.order, self.balance)
+
+    @property
+    def inv_spacing(self) -> float:
+        """``sum_k k c_k``: ``1 / dx`` as the renormalized gradient sees it."""
+        return sum(k * c for k, c in enumerate(self.coefficients, start=1))
+
+    @property
+    def abs_sum(self) -> float:
+        """``sum_k c_k``, doubled at order 2 (MUSCL's midpoint values may hold twice a
+        particle's content) except for a predicted update, which runs at the first-order bound
+        and checks positivity: ``dt = cfl / (lambda * abs_sum)`` (stepping.control)."""
+        doubled = self.order == 2 and not self.predicted
+        return float(sum(self.coefficients)) * (2.0 if doubled else 1.0)
+
+
+def continues_ghosts(order: int, balance: str) -> bool:
+    """Whether open ends continue the bed and the state along the interior's limited slopes
+    (``boundaries.ghosts.continue_ghost``): at order 2 with the rest balance, where flat ghosts
+    made the open ends first order. The moving balance keeps flat ghosts: the edge state copied
+    over the edge's bed lies on the edge's steady state, which that balance then keeps exactly."""
+    return order == 2 and balance == "rest"
+
+
+def fields_shape(choices: Choices, n: int, dtype: str, table_rows: int = 0) -> dict:
+    """What ``runtime.pool.POOL.acquire`` needs for ``choices`` at ``n`` particles
+    (``table_rows``: rows of the boundary time series, 0 without)."""
+    in_place = ASSEMBLIES[choices.assembly].in_place
+    stages = len(choices.stage_weights)
+    n_chunks = (n + WindowAssembly.CHUNK - 1) // WindowAssembly.CHUNK
+    return dict(n=n, G=choices.ghost_width, real=REAL[dtype],
+                n_buffers=Stepper.buffers_needed(stages, in_place, choices.predicted),
+                n_chunks=n_chunks, halos=in_place and stages == 1 and n_chunks > 1,
+                table_rows=table_rows)
+
+
+class Solver:
+    """The parts of one ``Choices`` over one scene's fields; its kernels are the stepper's
+    (``advance_serial``, ``step_parallel``, ``refresh_speed``, ``total_depth``).
+    ``source_fields_for``: what an ensemble replaces to run the same code over many scenes."""
+
+    @staticmethod
+    def source_fields_for(fields, rain_steps):
+        return fields_for(fields, rain_steps)
+
+    def __init__(self, fields, choices: Choices):
+        self.fields, self.choices = fields, choices
+        self.scheme = pair_scheme(choices, fields)
+        self.sources = self.source_fields = None
+        if choices.sources is not None:
+            self.source_fields = self.source_fields_for(fields, choices.sources.rain_steps)
+            self.sources = SourceTerms(fields, choices.sources, self.source_fields,
+                                       choices.stage_weights, stage_times(choices.stage_weights))
+        self.ghosts = Ghosts(fields, self.scheme, choices.bc, choices.continues_ghosts)
+        self.stepper = Stepper(fields, choices, self.scheme, ASSEMBLIES[choices.assembly],
+                               self.ghosts, self.sources)
+        self.advance_serial = self.stepper.advance_serial
+        self.step_parallel = self.stepper.step_parallel
+        self.refresh_speed = self.stepper.refresh_speed
+        self.total_depth = self.stepper.total_depth
+
+
+def build(fields, choices: Choices) -> Solver:
+    """The solver for ``choices`` on ``fields``, compiled once per fields tree and choices."""
+    solver = fields.solvers.get(choices)
+    if solver is None:
+        solver = fields.solvers[choices] = Solver(fields, choices)
+    return solver

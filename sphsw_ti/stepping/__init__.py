@@ -1,0 +1,1 @@
+"""Time: integrators, step-size control and the stage sequence of one step."""

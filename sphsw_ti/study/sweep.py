@@ -1,0 +1,572 @@
+"""Parameter studies of a case: ``sphsw sweep CASE --param NAME=VALUES ...``.
+
+A ``--param`` names a parameter of the case's problem (``h_left`` of ``stoker``) or a solver
+option (``cfl``, ``flux``...) and gives its values:
+
+- a list ``1.5,2,2.5`` (numbers, or names for options such as ``flux=hll,rusanov``);
+- a range ``a:b:k``: ``k`` evenly spaced values from ``a`` to ``b``, both ends included;
+- samples ``uniform(a,b,k)``, ``normal(mu,sigma,k)``, ``lognormal(mu,sigma,k)`` (numpy's
+  ``Generator`` seeded with ``--seed``; the same seed gives the same values).
+
+Several ``--param`` make the full grid (their product, the first one varying slowest); with
+``--samples K`` a random design of ``K`` points instead: each parameter drawn independently, a
+list by picking one of its values, a range ``a:b`` (``k`` ignored) uniformly in ``[a, b]``, a
+distribution from itself (its ``k`` ignored).
+
+Members run in batches, each one ``Ensemble`` (members of one batch share the lattice and
+compile-time options; a sweep over such an option makes one group per value). Batches run in
+this process, or with ``workers``/``scheduler`` as Dask tasks (``dask.distributed``; the
+``cluster`` extra), each task one batch, so a worker compiles once and reuses the kernels; a
+batch whose worker died is run again (Dask reschedules it) and its members are marked
+``retried``. Results: one row per member (``COLUMNS``, then the parameters and gauge
+summaries) and the member states at the output times; every member is validated before any
+runs, so bad input leaves no partial table.
+"""
+from __future__ import annotations
+
+import csv
+import inspect
+import dataclasses
+import itertools
+import math
+import os
+import re
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..boundaries.series import read_table
+from ..discretization.lattice import UniformLattice
+from ..io import cases, problems, runner
+from ..io.results import atomic_write, check_output_dir
+from ..run import ensemble
+from ..run.ensemble import Ensemble
+from ..run.options import Options
+
+DISTRIBUTIONS = ("uniform", "normal", "lognormal")
+MAX_MEMBERS = 1_000_000
+# per-member columns of the table, after "member" and the parameters
+COLUMNS = ("status", "retried", "batch", "t", "steps", "rejections", "wall_s", "mass_drift",
+           "L1", "Linf")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_DIST = re.compile(r"^(\w+)\((.*)\)$")
+
+
+class StudyError(ValueError):
+    """Bad sweep input; the message names the parameter, value or member."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One ``--param``: ``kind`` is ``list``, ``range`` or a distribution name; ``values`` the
+    list, ``(a, b, k)`` or the distribution's ``(arg1, arg2, k)`` (``k`` None if not given)."""
+    name: str
+    kind: str
+    values: tuple
+    text: str
+
+
+def _value(text):
+    """A list item: an int, a float, ``true``/``false``, or a name."""
+    t = text.strip()
+    if re.fullmatch(r"[-+]?\d+", t):
+        return int(t)
+    if re.fullmatch(_NUMBER, t) or t.lower() in ("inf", "-inf", "nan"):
+        return float(t)
+    if t.lower() in ("true", "false"):
+        return t.lower() == "true"
+    return t
+
+
+def _float(spec, text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise StudyError(f"--param {spec}: {text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise StudyError(f"--param {spec}: {text!r} must be finite")
+    return v
+
+
+def _count(spec, text):
+    if not re.fullmatch(r"\+?\d+", text.strip()) or int(text) < 1:
+        raise StudyError(f"--param {spec}: the count k must be an integer >= 1, got {text!r}")
+    return int(text)
+
+
+def parse_param(spec: str) -> Param:
+    """``NAME=VALUES`` (see the module docstring); ``StudyError`` says what is wrong."""
+    name, sep, rest = spec.partition("=")
+    name, rest = name.strip(), rest.strip()
+    if not sep or not _NAME.match(name):
+        raise StudyError(f"--param {spec!r} must be NAME=VALUES, e.g. h_left=1.5:2.5:11")
+    if not rest:
+        raise StudyError(f"--param {spec}: the value list of {name!r} is empty")
+    m = _DIST.match(rest)
+    if m:
+        dist, args = m.group(1), [a for a in m.group(2).split(",")]
+        if dist not in DISTRIBUTIONS:
+            raise StudyError(f"--param {spec}: unknown distribution {dist!r}; allowed: "
+                             f"{list(DISTRIBUTIONS)}")
+        if len(args) not in (2, 3) or not all(a.strip() for a in args):
+            raise StudyError(f"--param {spec}: {dist}(a, b[, k]) takes two numbers and an "
+                             f"optional count k")
+        a, b = _float(spec, args[0]), _float(spec, args[1])
+        if dist == "uniform" and not b > a:
+            raise StudyError(f"--param {spec}: uniform(a, b) needs b > a")
+        if dist != "uniform" and not b > 0:
+            raise StudyError(f"--param {spec}: {dist}(mu, sigma) needs sigma > 0")
+        k = _count(spec, args[2]) if len(args) == 3 else None
+        return Param(name, dist, (a, b, k), spec)
+    if ":" in rest:
+        parts = rest.split(":")
+        if len(parts) not in (2, 3):
+            raise StudyError(f"--param {spec}: a range is a:b:k (k values, both ends)")
+        a, b = _float(spec, parts[0]), _float(spec, parts[1])
+        k = _count(spec, parts[2]) if len(parts) == 3 else None
+        if k == 1 and a != b:
+            raise StudyError(f"--param {spec}: a range a:b:k with a != b needs k >= 2")
+        return Param(name, "range", (a, b, k), spec)
+    items = [item for item in rest.split(",")]
+    if any(not item.strip() for item in items):
+        raise StudyError(f"--param {spec}: empty value in the list of {name!r}")
+    return Param(name, "list", tuple(_value(item) for item in items), spec)
+
+
+def _draw(rng, p: Param, count):
+    a, b, _ = p.values
+    if p.kind == "uniform":
+        return rng.uniform(a, b, count)
+    if p.kind == "normal":
+        return rng.normal(a, b, count)
+    return rng.lognormal(a, b, count)
+
+
+def values_of(p: Param, rng) -> list:
+    """The grid values of ``p``: the list, the range, or ``k`` draws."""
+    if p.kind == "list":
+        return list(p.values)
+    a, b, k = p.values
+    if k is None:
+        raise StudyError(f"--param {p.text}: give a count k (a:b:k, {p.kind}(a, b, k)) or use "
+                         f"--samples K for a random design")
+    if p.kind == "range":
+        return [float(v) for v in np.linspace(a, b, k)]
+    return [float(v) for v in _draw(rng, p, k)]
+
+
+def design(params, *, samples=None, seed=0) -> list[dict]:
+    """The design points: the grid of ``params`` or ``samples`` random points (seeded)."""
+    if not params:
+        raise StudyError("a sweep needs at least one --param NAME=VALUES")
+    names = [p.name for p in params]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise StudyError(f"--param {dup[0]!r} is given twice")
+    rng = np.random.default_rng(seed)
+    if samples is None:
+        lists = [values_of(p, rng) for p in params]
+        total = math.prod(len(v) for v in lists)
+        if total > MAX_MEMBERS:
+            raise StudyError(f"the grid has {total} points, more than {MAX_MEMBERS}")
+        return [dict(zip(names, combo)) for combo in itertools.product(*lists)]
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_MEMBERS:
+        raise StudyError(f"--samples must be an integer in [1, {MAX_MEMBERS}], got {samples!r}")
+    columns = []
+    for p in params:
+        if p.kind == "list":
+            columns.append([p.values[i] for i in rng.integers(0, len(p.values), samples)])
+        elif p.kind == "range":
+            columns.append([float(v) for v in rng.uniform(p.values[0], p.values[1], samples)])
+        else:
+            columns.append([float(v) for v in _draw(rng, p, samples)])
+    return [dict(zip(names, row)) for row in zip(*columns)]
+
+
+# ------------------------------------------------------------------ members of a case
+def allowed_names(case) -> tuple[list, list]:
+    """``(problem parameters, solver options)`` a sweep may vary."""
+    factory = problems.resolve(case.problem, allow_code=case.allow_code)
+    try:
+        params = inspect.signature(factory).parameters
+        prob = [p for p in params if p != "g" and params[p].kind in (
+            inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)]
+    except (TypeError, ValueError):
+        prob = sorted(case.parameters)
+    opts = [n for n in Options.names() if n not in ("arch",)]
+    return prob, opts
+
+
+def check_names(case, params):
+    prob, opts = allowed_names(case)
+    for p in params:
+        if p.name not in prob and p.name not in opts:
+            raise StudyError(f"unknown parameter {p.name!r} for case {case.name!r}; allowed: "
+                             f"problem parameters {prob}, solver options {opts}")
+
+
+def member_case(case, point: dict):
+    """The case with the design point's parameters and options."""
+    prob, _ = allowed_names(case)
+    params = {k: v for k, v in point.items() if k in prob}
+    opts = {k: v for k, v in point.items() if k not in prob}
+    out = dataclasses.replace(case, parameters={**case.parameters, **params})
+    if opts:
+        out = dataclasses.replace(out, options=out.options.replace(**opts))
+    return out
+
+
+def member_spec(case) -> dict:
+    """The ``Ensemble`` member of a case (``Case.simulation``'s inputs)."""
+    spec = case.scene()
+    for name in ("friction", "rain", "infiltration"):     # absent: not a member key
+        if spec[name] is None:
+            del spec[name]
+    return dict(spec, cfl=case.options.cfl, max_retries=case.options.max_retries)
+
+
+def _group_key(case):
+    """Members with the same key share an ensemble (cfl and max_retries are per member)."""
+    o = case.options.replace(cfl=Options().cfl, max_retries=Options().max_retries)
+    return (case.n, case.domain, o, case.base)
+
+
+def _label(point):
+    return ", ".join(f"{k}={v!r}" for k, v in point.items())
+
+
+def _inline_tables(bc, base):
+    """``bc`` with its CSV tables read here (rows of ``(t, value)``): a worker on another
+    machine then needs none of the case's files."""
+    def side(spec):
+        if not isinstance(spec, dict):
+            return spec
+        out = {}
+        for key, value in spec.items():
+            if isinstance(value, (str, os.PathLike)):
+                path = os.fspath(value)
+                path = path if os.path.isabs(path) or base is None else os.path.join(base, path)
+                value = read_table(path, "bc", key)
+            out[key] = value
+        return out
+    if isinstance(bc, (str, dict)):
+        return side(bc)
+    return [side(spec) for spec in bc]
+
+
+def validate(case, points) -> list:
+    """Every member's case, checked as a run checks it (``StudyError`` names the member)."""
+    if case.gauges and case.gauges.get("every_steps"):
+        raise StudyError(f"case {case.name!r}: [gauges] every_steps is not supported by a sweep "
+                         f"(members take different steps); use every = seconds")
+    lattices = {}
+    out = []
+    for k, point in enumerate(points):
+        try:
+            mc = member_case(case, point)
+            mc = dataclasses.replace(mc, bc=_inline_tables(mc.bc, mc.base))
+            mc.check_lattice()
+            key = _group_key(mc)
+            if key not in lattices:
+                o = mc.options
+                lattices[key] = UniformLattice.build(mc.domain, mc.n, o.kernel, o.kappa, o.order)
+            lattice = lattices[key]
+            problems.check_profiles(mc.setup(), lattice.x, mc.problem, mc.options.g, mc.options.dtype)
+            ensemble.member_scene(lattice, mc.options, k, member_spec(mc), mc.base)
+        except ValueError as exc:
+            text = str(exc)
+            text = text.split(": ", 1)[1] if text.startswith(f"member {k}: ") else text
+            raise StudyError(f"member {k} ({_label(point)}): {text}") from None
+        out.append(mc)
+    return out
+
+
+def batches(member_cases, size) -> list[list[int]]:
+    """Member indices in batches of at most ``size``, each within one group."""
+    groups = {}
+    for k, mc in enumerate(member_cases):
+        groups.setdefault(_group_key(mc), []).append(k)
+    out = []
+    for idx in groups.values():
+        out += [idx[i:i + size] for i in range(0, len(idx), size)]
+    return out
+
+
+# ------------------------------------------------------------------ one batch
+def run_batch(member_cases, indices, capacity, progress=None) -> dict:
+    """Run the members ``indices`` of ``member_cases`` as one ``Ensemble``; returns their
+    rows and arrays (``rows``, ``h``, ``hu`` at the output times, ``errors``, ``gauges``)."""
+    cs = [member_cases[k] for k in indices]
+    first = cs[0]
+    _, times, _ = runner.output_times(first)
+    gauge_at = set()
+    if first.gauges and first.gauges.get("every"):
+        step = first.gauges["every"]
+        gauge_at = {j * step for j in range(1, int(times[-1] / step) + 1)}
+    start = time.perf_counter()
+    ens = Ensemble([member_spec(c) for c in cs], domain=first.domain, n=first.n,
+                   options=first.options, bc_base=first.base, capacity=capacity)
+    setups = [c.setup() for c in cs]
+    x = ens.x
+    gauge_x = None if not first.gauges else np.asarray(first.gauges["x"], dtype=np.float64)
+    h_out, hu_out, err, g_rows = [], [], [], []
+
+    def record_gauges():
+        st = ens.state()
+        H = st["h"] + st["Z"]
+        g_rows.append((st["t"], np.stack([np.interp(gauge_x, x, r) for r in st["h"]]),
+                       np.stack([np.interp(gauge_x, x, r) for r in st["hu"]]),
+                       np.stack([np.interp(gauge_x, x, r) for r in H])))
+
+    if gauge_x is not None:
+        record_gauges()
+    stops = sorted(set(times) | gauge_at)
+    for j, t in enumerate(stops):
+        ens.run(t, errors="mark", progress=None if progress is None else
+                (lambda f, j=j: progress((j + f) / len(stops))))
+        if gauge_x is not None and (t in gauge_at or t in times):
+            record_gauges()
+        if t not in times:
+            continue
+        st = ens.state()
+        h_out.append(st["h"])
+        hu_out.append(st["hu"])
+        row = []
+        for k, s in enumerate(setups):
+            if s.exact is None:
+                row.append((math.nan, math.nan))
+            else:
+                e = runner.error_norms(st["h"][k], s.exact(x, float(st["t"][k]))[0])
+                row.append((e["L1"], e["Linf"]))
+        err.append(row)
+    wall = time.perf_counter() - start
+    st = ens.state()
+    sc = ens.scalars("rejections")
+    drift = ens.mass_drift()
+    steps = st["steps"].astype(np.int64)
+    share = steps / max(int(steps.sum()), 1)
+    rows = []
+    for k, member in enumerate(indices):
+        failed = ens.failures.get(k)
+        rows.append({"member": member, "status": "ok" if failed is None else f"failed: {failed}",
+                     "t": float(st["t"][k]), "steps": int(steps[k]),
+                     "rejections": int(sc["rejections"][k]), "wall_s": float(wall * share[k]),
+                     "mass_drift": float(drift[k]), "L1": err[-1][k][0], "Linf": err[-1][k][1]})
+    out = {"indices": list(indices), "rows": rows, "h": np.stack(h_out, axis=1),
+           "hu": np.stack(hu_out, axis=1), "errors": np.array(err).transpose(1, 0, 2),
+           "Z": st["Z"], "x": x, "times": np.array(times)}
+    if gauge_x is not None:
+        out["gauges"] = {"x": gauge_x, "t": np.stack([r[0] for r in g_rows], axis=1),
+                         "h": np.stack([r[1] for r in g_rows], axis=1),
+                         "hu": np.stack([r[2] for r in g_rows], axis=1),
+                         "H": np.stack([r[3] for r in g_rows], axis=1)}
+    return out
+
+
+def dask_batch(member_cases, indices, capacity, queue, batch, progress=None):
+    """The Dask task of one batch: note its start in the sweep's ``distributed.Queue`` (a
+    batch started twice was rerun after its worker died), run it, say where it ran."""
+    from distributed import Queue, get_worker
+    Queue(queue).put(batch)
+    out = run_batch(member_cases, indices, capacity, progress)
+    out["worker"] = get_worker().address
+    return out
+
+
+# ------------------------------------------------------------------ the sweep
+class SweepProgress(runner.Progress):
+    """``sweep: 120/1000 members (12%), elapsed 3s, about 22s left`` on stderr, shown as
+    ``runner.Progress`` shows a run (in place on a terminal, plain lines otherwise)."""
+
+    def __init__(self, total, stream=None):
+        super().__init__(total, label="sweep", stream=stream)
+
+    def text(self, done, _steps, elapsed):
+        frac = done / self.t_final
+        left = f"about {elapsed * (1 - frac) / frac:.0f}s left" if frac > 0 else "time left unknown"
+        return (f"sweep: {done:.0f}/{self.t_final:.0f} members ({100 * frac:.0f}%), elapsed "
+                f"{elapsed:.0f}s, {left}")
+
+
+def connect(workers=None, scheduler=None, timeout=10.0):
+    """A ``dask.distributed.Client``: to ``scheduler`` (an address), else a ``LocalCluster``
+    of ``workers`` processes (one thread each). ``StudyError`` if Dask is missing or the
+    scheduler cannot be reached."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise StudyError("--workers/--scheduler need Dask: pip install 'sphsw_ti[cluster]'") from None
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise StudyError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None)
+    return Client(cluster)
+
+
+def run_sweep(case, points, *, batch=None, client=None, progress=None, on_batch=None,
+              member_cases=None, task=dask_batch) -> dict:
+    """Run every design point of ``case``: in this process, or on the Dask ``client``.
+    Returns ``{"rows": [...] (member order), "arrays": {...}, "names": [...]}``.
+    ``on_batch(done, client, batch_result)`` is called after each finished batch;
+    ``member_cases``: ``validate(case, points)`` if already done; ``task``: the Dask task
+    (``dask_batch``, or a wrapper of it)."""
+    member_cases = validate(case, points) if member_cases is None else member_cases
+    m = len(points)
+    if batch is None:
+        if client is None:
+            batch = min(m, 1024)
+        else:
+            workers = max(1, len(client.scheduler_info().get("workers", {})))
+            batch = max(1, min(256, math.ceil(m / (2 * workers))))
+    jobs = batches(member_cases, batch)
+    capacity = max(len(j) for j in jobs)
+    results, starts = [], {}
+    done_members = 0
+    if client is None:
+        for b, idx in enumerate(jobs):
+            sub = None if progress is None else (
+                lambda f, base=done_members, size=len(idx): progress.update(base + f * size, None))
+            out = run_batch(member_cases, idx, capacity, sub)
+            out["batch"] = b
+            results.append(out)
+            done_members += len(idx)
+            if progress is not None:
+                progress.update(done_members, None)
+            if on_batch is not None:
+                on_batch(b + 1, None, out)
+    else:
+        from distributed import Queue, as_completed
+        queue = f"sphsw-sweep-{uuid.uuid4().hex}"
+        q = Queue(queue, client=client)
+        cases_future = client.scatter(member_cases, broadcast=True)
+        futures = {client.submit(task, cases_future, idx, capacity, queue, b,
+                                 pure=False, key=f"{queue}-batch-{b}"): b
+                   for b, idx in enumerate(jobs)}
+        try:
+            for fut in as_completed(futures):
+                out = fut.result()
+                out["batch"] = futures[fut]
+                results.append(out)
+                done_members += len(out["indices"])
+                if progress is not None:
+                    progress.update(done_members, None)
+                if on_batch is not None:
+                    on_batch(len(results), client, out)
+        except Exception as exc:
+            for fut in futures:
+                fut.cancel()
+            raise StudyError(f"the sweep on the Dask cluster failed: {type(exc).__name__}: "
+                             f"{exc}") from None
+        while q.qsize():
+            b = q.get()
+            starts[b] = starts.get(b, 0) + 1
+    if progress is not None:
+        progress.close()
+    return _assemble(points, results, starts, m)
+
+
+def _assemble(points, results, starts, m) -> dict:
+    rows = [None] * m
+    arrays = {}
+    for out in sorted(results, key=lambda o: o["batch"]):
+        retried = starts.get(out["batch"], 1) > 1
+        for k, row in zip(out["indices"], out["rows"]):
+            rows[k] = {**row, "retried": int(retried), "batch": out["batch"]}
+        for name in ("h", "hu", "errors", "Z"):
+            arr = out[name]
+            if name not in arrays:
+                arrays[name] = np.full((m,) + arr.shape[1:], np.nan)
+            arrays[name][out["indices"]] = arr
+        if "gauges" in out:
+            for name in ("t", "h", "hu", "H"):
+                key = f"gauge_{name}"
+                arr = out["gauges"][name]
+                if key not in arrays:
+                    arrays[key] = np.full((m,) + arr.shape[1:], np.nan)
+                arrays[key][out["indices"]] = arr
+            arrays["gauge_x"] = out["gauges"]["x"]
+        arrays["x"], arrays["times"] = out["x"], out["times"]
+    if any(r is None for r in rows):
+        missing = [k for k, r in enumerate(rows) if r is None]
+        raise StudyError(f"members {missing[:5]} have no result")
+    names = list(points[0])
+    for k, row in enumerate(rows):
+        row.update({name: points[k][name] for name in names})
+        if "gauge_h" in arrays:
+            for j in range(arrays["gauge_h"].shape[2]):
+                h = arrays["gauge_h"][k, :, j]
+                row[f"gauge{j}_h_max"] = float(np.max(h))
+                row[f"gauge{j}_t_max"] = float(arrays["gauge_t"][k, int(np.argmax(h))])
+                row[f"gauge{j}_h_final"] = float(h[-1])
+    for name in names:
+        arrays[f"param_{name}"] = np.array([p[name] for p in points])
+    return {"rows": rows, "arrays": arrays, "names": names}
+
+
+def header(result) -> list:
+    names = result["names"]
+    extra = [k for k in result["rows"][0] if k not in ("member", *names, *COLUMNS)]
+    return ["member", *names, *COLUMNS, *extra]
+
+
+def _cell(v):
+    return repr(float(v)) if isinstance(v, (float, np.floating)) else str(v)
+
+
+def write(result, out_dir, name) -> tuple[Path, Path]:
+    """``<name>_sweep.csv`` (one row per member; floats as ``repr``, so the file is the bits)
+    and ``<name>_sweep.npz`` (parameters, states at the output times, errors, gauges)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table, states = out_dir / f"{name}_sweep.csv", out_dir / f"{name}_sweep.npz"
+    cols = header(result)
+
+    def write_csv(path):
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(cols)
+            for row in result["rows"]:
+                w.writerow([_cell(row[c]) for c in cols])
+
+    def write_npz(path):
+        with open(path, "wb") as fh:
+            np.savez_compressed(fh, **result["arrays"])
+
+    atomic_write(states, write_npz)
+    atomic_write(table, write_csv)
+    return table, states
+
+
+def sweep(case_name, params, *, samples=None, seed=0, batch=None, workers=None,
+          scheduler=None, out="out", progress=True, on_batch=None,
+          connect_timeout=10.0, allow_code=False) -> tuple[Path, Path, dict]:
+    """``sphsw sweep``: parse, validate, run, write; returns the table and states paths.
+    ``allow_code``: the case may name ``problem = "module:function"``."""
+    case = cases.load(cases.find(case_name), allow_code=allow_code)
+    parsed = [parse_param(p) if isinstance(p, str) else p for p in params]
+    check_names(case, parsed)
+    points = design(parsed, samples=samples, seed=seed)
+    member_cases = validate(case, points)     # before a cluster starts or any member runs
+    check_output_dir(out, (f"{case.name}_sweep.csv", f"{case.name}_sweep.npz"))
+    client = None
+    if workers is not None or scheduler is not None:
+        client = connect(workers, scheduler, connect_timeout)
+    try:
+        bar = SweepProgress(len(points)) if progress else None
+        result = run_sweep(case, points, batch=batch, client=client, progress=bar,
+                           on_batch=on_batch, member_cases=member_cases)
+    finally:
+        if client is not None:
+            cluster = getattr(client, "cluster", None)
+            client.close()
+            if cluster is not None and scheduler is None:
+                cluster.close()
+    table, states = write(result, out, case.name)
+    return table, states, result

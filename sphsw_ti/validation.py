@@ -1,0 +1,76 @@
+"""Checks of user input: each returns the value in the form the solver uses, or raises a
+``ValueError`` that names the parameter and the allowed range. Booleans, strings and bytes are
+never numbers here."""
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+
+def choice(name, value, allowed):
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {sorted(allowed)}, got {value!r}")
+    return value
+
+
+def finite_number(name, value, *, low=None, low_open=True, high=None):
+    """``value`` as a float, or a ``ValueError`` naming ``name`` and the allowed range."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    value = float(value)
+    if low is not None and (value <= low if low_open else value < low):
+        raise ValueError(f"{name} must be {'>' if low_open else '>='} {low}, got {value!r}")
+    if high is not None and value > high:
+        raise ValueError(f"{name} must be <= {high}, got {value!r}")
+    return value
+
+
+def integer(name, value, *, low=None, high=None):
+    """``value`` as an int (not a bool, not a float), within ``[low, high]``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if (low is not None and value < low) or (high is not None and value > high):
+        bound = (f"in [{low}, {high}]" if low is not None and high is not None else
+                 f">= {low}" if low is not None else f"<= {high}")
+        raise ValueError(f"{name} must be an integer {bound}, got {value}")
+    return value
+
+
+def magnitude_limit(g: float, dtype: str = "f64") -> float:
+    """The largest depth, discharge or length a problem parameter (or profile value) may have:
+    ``(max float / 1e6)^(1/3) / g``. The solver's pair fluxes multiply a wave speed
+    ``sqrt(g h)`` by ``g h^2`` (about ``g^1.5 h^2.5``); beyond this bound they overflow."""
+    big = float(np.finfo(np.float64 if dtype == "f64" else np.float32).max)
+    return (big / 1e6) ** (1.0 / 3.0) / max(float(g), 1.0)
+
+
+def profile(name, value, x, *, nonnegative=False, limit=None):
+    """A number, a callable of x, or an array of length n, as a finite float64 array."""
+    if callable(value):
+        try:
+            arr = value(x.copy())
+        except Exception as exc:  # a user callable failing is a bad parameter
+            raise ValueError(f"{name}: calling it on the particle positions failed: {exc}") from exc
+    else:
+        arr = value
+    if np.iscomplexobj(arr):
+        raise ValueError(f"{name} must be real, got complex values")
+    try:
+        arr = np.asarray(arr, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, a callable of x, or an array of length {x.size}") from None
+    if arr.ndim == 0:
+        arr = np.full(x.size, float(arr))
+    if arr.shape != x.shape:
+        raise ValueError(f"{name} must have length n={x.size}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite everywhere (found NaN or Inf)")
+    if nonnegative and np.any(arr < 0.0):
+        raise ValueError(f"{name} must be >= 0 everywhere (min {arr.min():.3g})")
+    if limit is not None and arr.size and np.abs(arr).max() > limit:
+        raise ValueError(f"{name} must be within +-{limit:.3g} (the fluxes overflow beyond), "
+                         f"got {np.abs(arr).max():.3g}")
+    return arr

@@ -1,0 +1,1 @@
+"""Pictures: frames (GGUI or matplotlib), the live view, plots and movies."""
