@@ -173,3 +173,28 @@ def test_scenes_that_differ_in_data_share_the_compiled_solver():
     assert pool.POOL.built == built        # scenes 1-3 built no lattice
     assert len(solvers) == 1, solvers         # and compiled nothing new
     assert len(floors) == 4 and min(floors) > 0.0     # each with its own step floor
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc for the RSS")
+def test_scenes_of_many_sizes_compile_per_size_class_and_memory_stays_bounded():
+    """100 Simulations with 100 different n used to grow RSS 117 -> 1113 MB (each n compiled
+    its own kernels, with its spacing compiled in). The pair coefficients are data and the
+    particles come in size classes (fields.size_for): 30 sizes between 300 and 503 compile
+    for the 4 classes they fall in, and the pool holds a bounded number of free trees."""
+    from sphsw_ti.runtime.fields import size_for
+
+    def one(n):
+        sim = sphsw_ti.Simulation((0.0, 50.0), n, h0=lambda x: np.where(x < 25.0, 2.0, 1.0))
+        sim.run(0.05)
+        assert sim.mass_drift() <= 1e-14
+        del sim
+        gc.collect()
+    sizes = list(range(300, 510, 7))
+    one(sizes[0])
+    rss0, built0 = _rss_mb(), pool.POOL.built
+    for n in sizes[1:]:
+        one(n)
+    classes = {size_for(n) for n in sizes} - {size_for(sizes[0])}
+    assert pool.POOL.built - built0 <= len(classes) == 3
+    assert _rss_mb() - rss0 < 45.0            # about 10 MB of compiled code a class
+    assert len(pool.POOL.recent) <= pool.MAX_FREE

@@ -10,7 +10,7 @@ import taichi as ti
 
 import sphsw_ti
 from sphsw_ti.runtime import shims
-from sphsw_ti.scheme.base import SceneValue
+from sphsw_ti.runtime.fields import SceneValue
 
 ROOT = Path(__file__).resolve().parent.parent
 

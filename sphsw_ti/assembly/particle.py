@@ -48,14 +48,14 @@ class ParticleAssembly(Assembly):
         for k in ti.static(range(1, self.K + 1)):
             right = self.pair(hb, hub, i, k, f)
             left = self.pair(hb, hub, i - k, k, f)
-            sums = self.scheme.accumulate(sums, self.real(self.coeffs[k - 1]), right, left)
+            sums = self.scheme.accumulate(sums, self.real(self.fields.coefficients[k - 1]), right, left)
         return self.scheme.rates(i, self.member(hb, hub, i, f)[0], sums)
 
     @ti.func
     def stage(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
               dst_hu: ti.template(), a: ti.template(), track: ti.template(),
               in_place: ti.template(), f):
-        for i in range(self.fields.n):
+        for i in range(self.count):
             rate_h, rate_hu = self.rates(src_h, src_hu, i, f)
             h_new, speed = self.update.apply(src_h, src_hu, dst_h, dst_hu, a, track, i,
                                              rate_h, rate_hu)

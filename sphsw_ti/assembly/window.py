@@ -25,11 +25,11 @@ class WindowAssembly(Assembly):
     CHUNK = 8192      # particles a parallel task sweeps
     SPREAD = 256      # loop slots per chunk, see ``stage``
 
-    def __init__(self, fields, scheme, update, coefficients, order):
-        super().__init__(fields, scheme, update, coefficients, order)
+    def __init__(self, fields, scheme, update, reach, order):
+        super().__init__(fields, scheme, update, reach, order)
         self.G = fields.G
         self.chunk, self.spread = self.CHUNK, self.SPREAD
-        self.n_chunks = (fields.n + self.chunk - 1) // self.chunk
+        self.n_chunks = (fields.size + self.chunk - 1) // self.chunk   # of the tree's size
 
     @ti.func
     def save_halos(self, hb: ti.template(), hub: ti.template()):
@@ -51,7 +51,7 @@ class WindowAssembly(Assembly):
             if m < start and m >= 0:
                 h = self.fields.halo_h[start // self.chunk, m - start + self.G]
                 hu = self.fields.halo_hu[start // self.chunk, m - start + self.G]
-            elif m >= end and m < self.fields.n:
+            elif m >= end and m < self.count:
                 h = self.fields.halo_h[end // self.chunk, m - end + self.G]
                 hu = self.fields.halo_hu[end // self.chunk, m - end + self.G]
         return self.scheme.state_of(h, hu, self.fields.Z[m])
@@ -88,11 +88,12 @@ class WindowAssembly(Assembly):
         # Taichi's CPU backend runs a range-for of only a few hundred iterations on one thread
         # (even with block_dim=1), so the loop runs over `spread` slots per chunk and the first
         # slot sweeps it: both threads work, and 256 slots cost far less than one per particle.
+        count = self.count
         for slot in range(self.n_chunks * self.spread):
-            if slot % self.spread != 0:
+            if slot % self.spread != 0 or (slot // self.spread) * self.chunk >= count:
                 continue
             start = (slot // self.spread) * self.chunk
-            end = ti.min(start + self.chunk, self.fields.n)
+            end = ti.min(start + self.chunk, count)
             window = ti.Matrix.zero(self.real, depth[K], Pair.size)   # window[depth[k-1] + j]: R_k(m-1-j)
             chunk_speed = ti.cast(0.0, self.real)
             chunk_min_h = ti.cast(np.inf, self.real)
@@ -122,7 +123,7 @@ class WindowAssembly(Assembly):
                     sums = sch.start_sums()
                     for k in ti.static(range(1, K + 1)):
                         left = Pair.row(window, ti.static(depth[k - 1] + k - 1))
-                        sums = sch.accumulate(sums, self.real(self.coeffs[k - 1]), rights[k - 1],
+                        sums = sch.accumulate(sums, self.real(self.fields.coefficients[k - 1]), rights[k - 1],
                                               left)
                     rate_h, rate_hu = sch.rates(m, own, sums)
                     h_new, speed = self.update.apply(src_h, src_hu, dst_h, dst_hu, a, track, m,
@@ -137,7 +138,7 @@ class WindowAssembly(Assembly):
                 for j in ti.static(range(W - 1)):
                     for c in ti.static(range(S)):
                         states[j, c] = states[j + 1, c]
-                if m + K + o + 1 < self.fields.n + self.G:
+                if m + K + o + 1 < count + self.G:
                     self._store(states, W - 1, State,
                                 self._load(src_h, src_hu, in_place, m + K + o + 1, start, end))
                 if ti.static(self.order == 2):

@@ -47,7 +47,7 @@ class Phases:
         self.sim, self.fld, self.scheme, self.stepper = sim, parts.fields, parts.scheme, parts.stepper
         # the order-1 pair of the same scheme: "pair reconstruction" is the order-2 pair minus it
         self.scheme1 = pair_scheme(dataclasses.replace(sim.choices, order=1), self.fld)
-        n, real = self.fld.n, self.fld.real
+        n, real = sim.n, self.fld.real
         sch = self.scheme
         self.n = n
         fb = ti.FieldsBuilder()        # freed by destroy() (plain fields never are)

@@ -10,6 +10,7 @@ apart, each with a Kahan compensation).
 import taichi as ti
 
 from ..discretization.lattice import SIDES
+from ..runtime.fields import SceneValue
 
 
 @ti.data_oriented
@@ -17,10 +18,12 @@ class Booking:
     """Inflow rates of the open ends from single pairs (``pairs``: an assembly's ``pair``), and
     the totals in the fields' ``bc_in_*``, ``bc_out_*``."""
 
-    def __init__(self, fields, pairs, bc, coefficients):
-        self.fields, self.pairs = fields, pairs
-        self.n = fields.n
-        self.coeffs = tuple(coefficients)
+    count = SceneValue()      # particles in use
+
+    def __init__(self, fields, pairs, bc, reach):
+        self.scene = self.fields = fields
+        self.pairs = pairs
+        self.K = int(reach)             # their c_k are fields.coefficients
         self.open = {side: spec.is_open for side, spec in zip(SIDES, bc)}
         # per end: the totals in and out and their Kahan compensations
         self.totals = {side: tuple(getattr(fields, f"bc_{d}_{side}{c}")
@@ -38,13 +41,13 @@ class Booking:
         ``-sum_k c_k sum_{L=n-k}^{n-1} X F^H(L, L+k)`` on the right."""
         rate_l = 0.0
         rate_r = 0.0
-        for k in ti.static(range(1, len(self.coeffs) + 1)):
-            c = ti.static(self.coeffs[k - 1])
+        for k in ti.static(range(1, self.K + 1)):
+            c = self.fields.coefficients[k - 1]
             for j in ti.static(range(k)):
                 if ti.static(self.open["left"]):
                     rate_l += c * ti.cast(self.pairs.pair(hb, hub, -k + j, k, f).mass, ti.f64)
                 if ti.static(self.open["right"]):
-                    rate_r -= c * ti.cast(self.pairs.pair(hb, hub, self.n - k + j, k, f).mass,
+                    rate_r -= c * ti.cast(self.pairs.pair(hb, hub, self.count - k + j, k, f).mass,
                                           ti.f64)
         return ti.Vector([rate_l, rate_r], dt=ti.f64)
 

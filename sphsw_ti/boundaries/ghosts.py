@@ -43,6 +43,7 @@ import numpy as np
 import taichi as ti
 
 from ..discretization.lattice import OUTWARD, SIDES
+from ..runtime.fields import SceneValue
 from ..runtime.shims import cast_like, like
 from ..scheme import limiters
 from ..scheme.fluxes import half
@@ -330,10 +331,13 @@ class Ghosts:
     from the series tables. ``extend``: open ends continue the interior's slopes (order 2 with
     the rest balance, ``continue_ghost``)."""
 
+    count = SceneValue()      # particles in use
+
     def __init__(self, fields, scheme, bc, extend: bool):
-        self.fields, self.scheme = fields, scheme
+        self.scene = self.fields = fields
+        self.scheme = scheme
         self.real = fields.real
-        self.n, self.G = fields.n, fields.G
+        self.G = fields.G
         self.specs = dict(zip(SIDES, bc))
         self.extend = bool(extend)
         self.open = any(spec.is_open for spec in bc)
@@ -362,12 +366,13 @@ class Ghosts:
         f = self.fields
         dry = self.real(self.scheme.shore_depth)
         speed = ti.cast(0.0, self.real)
+        n = self.count
         for side in ti.static(SIDES):
             q, h_b = self.side_values(side, t)
-            h_g, hu_g = fill_side(hb, hub, f.Z, self.n, self.G, self.specs[side], OUTWARD[side],
+            h_g, hu_g = fill_side(hb, hub, f.Z, n, self.G, self.specs[side], OUTWARD[side],
                                   self.extend, q, h_b, self.far[side][0][None],
                                   self.far[side][1][None], self.far[side][2], g, dry)
             if ti.static(self.specs[side].is_open):
                 speed = ti.max(speed, self.scheme.wave_speed(
-                    h_g, hu_g, f.Z[-1 if OUTWARD[side] < 0 else self.n]))
+                    h_g, hu_g, f.Z[-1 if ti.static(OUTWARD[side] < 0) else n]))
         return speed

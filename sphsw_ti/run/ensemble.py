@@ -40,7 +40,7 @@ from ..validation import finite_number, integer
 from . import mass as mass_book
 from .callbacks import stops_of
 from .scene import Scene, merge_options
-from .solver import Solver, fields_shape
+from .solver import Solver, fields_shape, lattice_constants
 
 # what may differ between the members of one ensemble (Simulation's keywords of a scene)
 MEMBER_KEYS = ("topography", "h0", "hu0", "bc", "friction", "rain", "infiltration", "cfl",
@@ -75,9 +75,10 @@ class EnsembleFields:
     ``MemberView``\\ s). The scalars of a run are columns of one table per dtype (``tables``),
     so the host reads and writes them in a few transfers."""
 
-    def __init__(self, capacity, n, G, real, n_buffers, n_chunks, halos, table_rows,
-                 rain_steps):
-        self.capacity, self.n, self.G, self.real = capacity, n, G, real
+    def __init__(self, capacity, size, G, real, n_buffers, n_chunks, halos, table_rows,
+                 rain_steps, reach=1):
+        self.capacity, self.size, self.G, self.real = capacity, size, G, real
+        n = size
         self.n_buffers, self.n_chunks, self.has_halos = n_buffers, n_chunks, halos
         self.table_rows, self.rain_steps = table_rows, rain_steps
         self.key = None          # the pool's
@@ -89,6 +90,7 @@ class EnsembleFields:
             fb.dense((ti.i, ti.ij, ti.ijk, ti.ijkl)[len(shape) - 1], shape).place(f, offset=offset)
             return f
         width = n + 2 * G
+        self.coefficients = block((reach,), ti.f64)    # the lattice's c_k: one for all members
         self.fields = {name: block((m, width), offset=(0, -G)) for name in ("h", "hu", "Z")}
         self.fields["buffers"] = [tuple(block((m, width), offset=(0, -G)) for _ in range(2))
                                   for _ in range(n_buffers)]
@@ -125,8 +127,8 @@ class EnsembleFields:
         fb.place(self.common_dt)
         self._tree = fb.finalize()
         self.solvers = {}
-        size = 8 if real == ti.f64 else 4
-        self.bytes = m * ((3 + 2 * n_buffers) * width + (2 * n_chunks * (2 * G + 1) if halos else 0)) * size
+        item = 8 if real == ti.f64 else 4
+        self.bytes = m * ((3 + 2 * n_buffers) * width + (2 * n_chunks * (2 * G + 1) if halos else 0)) * item
 
     def side(self, name: str, side: str):
         return getattr(self, f"{name}_{side}")
@@ -168,7 +170,7 @@ class EnsembleSourceFields:
     """``sources.terms.SourceFields`` of every member (a leading member axis, the same names)."""
 
     def __init__(self, fields, block, rain_steps):
-        m, n, stages = fields.capacity, fields.n, SourceFields.STAGES
+        m, n, stages = fields.capacity, fields.size, SourceFields.STAGES
         self.n, self.m = n, rain_steps
         self.fields = {"k": block((m, n)), "infil": block((m,)),
                        "rain": block((m, rain_steps, n)), "rain_t": block((m, rain_steps), ti.f64),
@@ -225,7 +227,7 @@ class _Runner:
                 dt = self.fields.t_end[None] - t0
                 lam = self.stepper.control.speed(t0)
                 if lam > 0.0:
-                    dt = ti.min(dt, self.fields.cfl[None] / (lam * self.stepper.control.abs_sum))
+                    dt = ti.min(dt, self.fields.cfl[None] / (lam * self.stepper.control.bound_sum))
                 if dt > 0.0:
                     ti.atomic_min(self.fields.common_dt[None], dt)
                 ti.static(self.fields.bind(None))
@@ -401,19 +403,26 @@ class Ensemble:
         fld = self._fields
         G, n, cap = fld.G, self.n, fld.capacity
         real = self._np_real
-        Z = np.zeros((cap, n + 2 * G), dtype=real)
-        h = np.zeros((cap, n + 2 * G), dtype=real)
-        hu = np.zeros((cap, n + 2 * G), dtype=real)
+        width = fld.size + 2 * G
+        Z = np.zeros((cap, width), dtype=real)
+        h = np.zeros((cap, width), dtype=real)
+        hu = np.zeros((cap, width), dtype=real)
         tables = {kind: np.zeros_like(arr) for kind, arr in fld.read().items()}
         self._solvers = [self._solver(mem.choices) for mem in self.members]
         owner = np.full(cap, -1)
         for k, mem in enumerate(self.members):
             sc = mem.scene
-            Z[k] = sc.ghost_bed(sc.Z, mem.z_datum, G).astype(real)
+            Z[k, :n + 2 * G] = sc.ghost_bed(sc.Z, mem.z_datum, G).astype(real)
             h[k, G:G + n] = sc.h
             hu[k, G:G + n] = np.where(sc.h > 0.0, sc.hu, 0.0)
             owner[k] = self._solvers[k].index
         fld.set_column(tables, "owner", owner)
+        fld.set_column(tables, "count", n)
+        fld.coefficients.from_numpy(np.array(self.lattice.coefficients, dtype=np.float64))
+        for k, mem in enumerate(self.members):
+            for name, value in lattice_constants(mem.choices, self.lattice.coefficients,
+                                                 fld.real).items():
+                fld.column(tables, name)[k] = value
         for k, mem in enumerate(self.members):
             for name, value in mem.constants.items():
                 fld.column(tables, name)[k] = value
@@ -448,18 +457,18 @@ class Ensemble:
     def _write_sources(self):
         f, cap, n = self._fields.sources.fields, self._fields.capacity, self.n
         real = self._np_real
-        k_all = np.zeros((cap, n), dtype=real)
+        k_all = np.zeros((cap, self._fields.size), dtype=real)
         rain = np.zeros(f["rain"].shape, dtype=real)
         rain_t = np.zeros(f["rain_t"].shape)
         infil = np.zeros(cap, dtype=real)
         for k, mem in enumerate(self.members):
             src = mem.scene.sources
             if src.friction is not None:
-                k_all[k] = src.friction
+                k_all[k, :n] = src.friction
             if src.rain is not None:
                 times, rates = src.rain
                 rain_t[k, :len(times)] = times
-                rain[k, :len(times)] = rates
+                rain[k, :len(times), :n] = rates
             infil[k] = 0.0 if src.infiltration is None else src.infiltration
         f["k"].from_numpy(k_all)
         f["rain"].from_numpy(rain)
@@ -718,7 +727,7 @@ class Ensemble:
         t = fld.column(tables, "t")[:m]
         owner = fld.column(tables, "owner")[:m]
         for k in range(m):
-            abs_sum = self._solvers[k].choices.abs_sum
+            abs_sum = self._solvers[k].choices.bound_sum(self.lattice.coefficients)
             if owner[k] < 0 or dt * lam[k] * abs_sum <= 1.0 or (before and t[k] >= t_end[k]):
                 continue
             bound = 1.0 / (lam[k] * abs_sum)

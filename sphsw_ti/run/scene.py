@@ -170,5 +170,5 @@ class Scene:
         chosen = {**self.flags(real), **flags}
         bc = tuple(tabled(spec) for spec in self.bc) if per_member else self.bc
         return Choices.of(self.options, integrator=self.integrator, assembly=assembly,
-                          coefficients=self.lattice.coefficients, bc=bc, source=self.source,
+                          reach=self.lattice.reach, bc=bc, source=self.source,
                           sources=self.sources.spec, **chosen)

@@ -23,7 +23,7 @@ from ..validation import finite_number, integer, magnitude_limit, profile
 from . import mass as mass_book
 from .callbacks import stops_of
 from .scene import Scene, merge_options
-from .solver import build, fields_shape
+from .solver import build, fields_shape, lattice_constants
 
 
 @dataclass(frozen=True)
@@ -109,6 +109,10 @@ class Simulation:
         weakref.finalize(self, POOL.release, self._fields)
         self.solver = build(self._fields, choices)
         fld = self._fields
+        fld.count[None] = self.n
+        fld.coefficients.from_numpy(np.array(lattice.coefficients, dtype=np.float64))
+        for name, value in lattice_constants(choices, lattice.coefficients, fld.real).items():
+            getattr(fld, name)[None] = value
         fld.cfl[None] = options.cfl
         fld.dt_given[None] = 0.0 if options.dt is None else options.dt
         fld.max_retries[None] = options.max_retries
@@ -130,7 +134,7 @@ class Simulation:
             # half of it for MUSCL–Hancock, which reads the boundary between its steps' ends
             bound = self.dt_bound()
             guess = (options.cfl * bound if math.isfinite(bound)
-                     else self.dx / math.sqrt(options.g * scene.h_scale) / self.solver.choices.abs_sum)
+                     else self.dx / math.sqrt(options.g * scene.h_scale) / self._bound_sum)
             if self.solver.choices.predicted:
                 guess *= 0.5
             given = [s.sample_dt for s in self._series.values() if s.is_callable and s.sample_dt]
@@ -177,7 +181,7 @@ class Simulation:
 
     def _write_topography(self):
         Z_all = self.scene.ghost_bed(self._Z_user, self.z_datum, self.solver.choices.ghost_width)
-        self._fields.Z.from_numpy(Z_all.astype(self._np_real))
+        self._fields.Z.from_numpy(self._fields.padded(Z_all, self._np_real))
 
     # ------------------------------------------------------------------ what tools read
     @property
@@ -255,11 +259,16 @@ class Simulation:
     def max_retries(self, value):
         self._fields.max_retries[None] = integer("max_retries", value, low=0, high=1 << 20)
 
+    @property
+    def _bound_sum(self) -> float:
+        """The positivity bound's ``sum_k c_k`` (doubled where the solver's order needs it)."""
+        return self.solver.choices.bound_sum(self.lattice.coefficients)
+
     def dt_bound(self) -> float:
         """The positivity bound ``1 / (lambda_max * abs_sum)`` for the current state."""
         self.solver.refresh_speed()
         lam = max(float(self._fields.lam[None]), float(self._fields.lam_floor[None]))
-        return math.inf if lam <= 0.0 else 1.0 / (lam * self.solver.choices.abs_sum)
+        return math.inf if lam <= 0.0 else 1.0 / (lam * self._bound_sum)
 
     # ------------------------------------------------------------------ state
     def _not_running(self, what):
@@ -299,7 +308,7 @@ class Simulation:
         hu = profile("hu", hu, self.x, limit=limit)
         before = self.mass() if hasattr(self, "_added") else 0.0
         G = self._fields.G
-        pad = np.zeros(self.n + 2 * G, dtype=self._np_real)
+        pad = np.zeros(self._fields.size + 2 * G, dtype=self._np_real)
         pad[G:G + self.n] = h
         self._fields.h.from_numpy(pad.copy())
         pad[G:G + self.n] = np.where(h > 0.0, hu, 0.0)
@@ -455,7 +464,7 @@ class Simulation:
                                  f"leave it adaptive (dt=None)")
         if solver.choices.wet:      # to redo this call on the general path if a particle dries
             if getattr(self, "_saved", None) is None:     # device arrays: no host round trip
-                size = fld.n + 2 * fld.G
+                size = fld.size + 2 * fld.G
                 self._saved = (ti.ndarray(fld.real, size), ti.ndarray(fld.real, size))
             solver.stepper.save_state(*self._saved)
             saved = (*self._saved, fld.save_run_state(),
@@ -489,10 +498,10 @@ class Simulation:
             if solver.choices.fixed_step:
                 solver.refresh_speed()      # no reduction each step: once a round for the check
             lam = float(fld.lam[None])
-            if self.options.dt is not None and self.options.dt * lam * solver.choices.abs_sum > 1.0:
+            if self.options.dt is not None and self.options.dt * lam * self._bound_sum > 1.0:
                 raise FloatingPointError(
                     f"near t={self.t:.6g} the fixed dt={self.options.dt:g} broke the positivity "
-                    f"bound {1.0 / (lam * solver.choices.abs_sum):.4g} (the flow sped up to "
+                    f"bound {1.0 / (lam * self._bound_sum):.4g} (the flow sped up to "
                     f"lambda_max={lam:.4g}); lower dt or leave it adaptive (dt=None)")
             waited = False
             if fld.series_stall[None]:      # the next step needs more of a callable's samples

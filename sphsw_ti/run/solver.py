@@ -14,11 +14,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import taichi as ti
 
 from ..assembly import ASSEMBLIES
 from ..assembly.window import WindowAssembly
 from ..boundaries.ghosts import Ghosts
+from ..runtime.fields import size_for
 from ..scheme import pair_scheme
 from ..scheme.fluxes import FLUXES
 from ..scheme.limiters import LIMITERS
@@ -47,7 +49,7 @@ class Choices:
     fraction_cap: object            # the tall-bottom fraction bound, or None
     g: float
     assembly: str                   # "window" | "particle"
-    coefficients: tuple             # the lattice's pair coefficients c_k
+    reach: int                      # the lattice's neighbour offsets K (c_k are data)
     bc: tuple                       # (left, right) boundaries.specs.BoundarySpec
     flat: bool                      # specializations: a constant bed ...
     wet: bool                       # ... no dry particle ...
@@ -56,13 +58,13 @@ class Choices:
     sources: object = None          # sources.specs.SourceSpec (friction, rain, infiltration) or None
 
     @classmethod
-    def of(cls, options, *, integrator, assembly, coefficients, bc, flat, wet, fixed_step,
+    def of(cls, options, *, integrator, assembly, reach, bc, flat, wet, fixed_step,
            source=None, sources=None) -> "Choices":
         """The choices of ``options`` (``run.options.Options``) for a scene with these facts."""
         return cls(flux=options.flux, limiter=options.limiter, bore_limiter=options.bore_limiter,
                    order=options.order, integrator=integrator, balance=options.balance,
                    banks=options.banks, fraction_cap=options.fraction_cap, g=options.g,
-                   assembly=assembly, coefficients=tuple(coefficients), bc=tuple(bc),
+                   assembly=assembly, reach=int(reach), bc=tuple(bc),
                    flat=flat, wet=wet, fixed_step=fixed_step, source=source,
                    sources=sources if sources is not None and sources.active else None)
 
@@ -90,24 +92,30 @@ class Choices:
     @property
     def ghost_width(self) -> int:
         """Ghosts per side: the kernel's reach, plus one for order 2's slope stencils."""
-        return len(self.coefficients) + (1 if self.order == 2 else 0)
+        return self.reach + (1 if self.order == 2 else 0)
 
     @property
     def continues_ghosts(self) -> bool:
         return continues_ghosts(self.order, self.balance)
 
-    @property
-    def inv_spacing(self) -> float:
-        """``sum_k k c_k``: ``1 / dx`` as the renormalized gradient sees it."""
-        return sum(k * c for k, c in enumerate(self.coefficients, start=1))
-
-    @property
-    def abs_sum(self) -> float:
+    def bound_sum(self, coefficients) -> float:
         """``sum_k c_k``, doubled at order 2 (MUSCL's midpoint values may hold twice a
         particle's content) except for a predicted update, which runs at the first-order bound
-        and checks positivity: ``dt = cfl / (lambda * abs_sum)`` (stepping.control)."""
+        and checks positivity: ``dt = cfl / (lambda * bound_sum)`` (stepping.control)."""
         doubled = self.order == 2 and not self.predicted
-        return float(sum(self.coefficients)) * (2.0 if doubled else 1.0)
+        return float(sum(coefficients)) * (2.0 if doubled else 1.0)
+
+
+def lattice_constants(choices: Choices, coefficients, real) -> dict:
+    """What the kernels read from a scene's fields that follows from its lattice's pair
+    coefficients (data, not compile-time: scenes of other spacings share kernels):
+    ``bound_sum`` (the positivity bound's, ``Choices.bound_sum``), ``half_inv_dx``
+    (``sum_k k c_k / 2``: MUSCL–Hancock's ``dt / 2dx``), ``xbar_tol`` (``64 eps sum_k c_k``: below
+    it ``Xbar``'s denominator is round-off, scheme_notes §1)."""
+    eps = float(np.finfo(np.float64 if real == ti.f64 else np.float32).eps)
+    return {"bound_sum": choices.bound_sum(coefficients),
+            "half_inv_dx": 0.5 * sum(k * c for k, c in enumerate(coefficients, start=1)),
+            "xbar_tol": 64.0 * eps * float(sum(coefficients))}
 
 
 def continues_ghosts(order: int, balance: str) -> bool:
@@ -119,15 +127,16 @@ def continues_ghosts(order: int, balance: str) -> bool:
 
 
 def fields_shape(choices: Choices, n: int, dtype: str, table_rows: int = 0) -> dict:
-    """What ``runtime.pool.POOL.acquire`` needs for ``choices`` at ``n`` particles
-    (``table_rows``: rows of the boundary time series, 0 without)."""
+    """What ``runtime.pool.POOL.acquire`` needs for ``choices`` at ``n`` particles: a tree of
+    ``size_for(n)`` particles (``table_rows``: rows of the boundary time series, 0 without)."""
     in_place = ASSEMBLIES[choices.assembly].in_place
     stages = len(choices.stage_weights)
-    n_chunks = (n + WindowAssembly.CHUNK - 1) // WindowAssembly.CHUNK
-    return dict(n=n, G=choices.ghost_width, real=REAL[dtype],
+    size = size_for(n)
+    n_chunks = (size + WindowAssembly.CHUNK - 1) // WindowAssembly.CHUNK
+    return dict(size=size, G=choices.ghost_width, real=REAL[dtype],
                 n_buffers=Stepper.buffers_needed(stages, in_place, choices.predicted),
                 n_chunks=n_chunks, halos=in_place and stages == 1 and n_chunks > 1,
-                table_rows=table_rows)
+                table_rows=table_rows, reach=choices.reach)
 
 
 class Solver:

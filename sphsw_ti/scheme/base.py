@@ -25,7 +25,7 @@ read as it is, never copied field by field) and the scene's fields, whose ``shor
 import numpy as np
 import taichi as ti
 
-from ..runtime import shims
+from ..runtime.fields import SceneValue
 
 # what PairScheme.moving_bore takes for a moving bore (order 2's bore_limiter acts there)
 BORE_JUMP = 0.1           # |h2 - h0| above this fraction of min h: steep
@@ -43,29 +43,6 @@ def depth_thresholds(h_scale: float, real) -> dict:
     f64 = real == ti.f64
     return {"shore_depth": 1e-6 * h_scale,
             "dry_eps2": (1e-10 * h_scale) ** 2 if f64 else (1e-5 * h_scale) ** 2}
-
-
-class SceneValue:
-    """A value a scene's data sets, not a compile-time choice: read from the scene's field of
-    the same name (``obj.scene``), so scenes that differ in it share their compiled kernels;
-    without a scene it is the number it was set to."""
-
-    def __set_name__(self, owner, name):
-        self.name = name
-
-    def __get__(self, obj, owner=None):
-        if obj is None:
-            return self
-        scene = obj.__dict__.get("scene")
-        if scene is None:
-            return obj.__dict__[self.name]
-        field = getattr(scene, self.name)
-        if shims.inside_kernel():
-            return shims.subscript(field)
-        return float(field[None])
-
-    def __set__(self, obj, value):
-        obj.__dict__[self.name] = value
 
 
 @ti.data_oriented

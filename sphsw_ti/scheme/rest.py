@@ -26,13 +26,17 @@ the limiter at moving bores and the bound of a pair's fraction over tall bottoms
 import taichi as ti
 
 from . import limiters
+from ..runtime.fields import SceneValue
 from .base import PairScheme
 from .records import Record
 
 
 @ti.data_oriented
 class RestBalance(PairScheme):
-    """The poster's scheme, ``balance="rest"``."""
+    """The poster's scheme, ``balance="rest"``; ``xbar_tol`` (``64 eps sum_k c_k``) is the
+    scene's field of that name."""
+
+    xbar_tol = SceneValue()
 
     def __init__(self, choices, fields):
         super().__init__(choices, fields)
@@ -40,8 +44,6 @@ class RestBalance(PairScheme):
         self.banks = bool(choices.banks) and not self.flat and not self.wet   # shorelines can occur
         self.x_cap = choices.fraction_cap is not None
         self.x_ratio = float(choices.fraction_cap) if self.x_cap else 0.0
-        # Xbar is a ratio of two sums; below this its denominator is round-off (scheme_notes §1)
-        self.xbar_tol = 64.0 * self.eps * float(sum(choices.coefficients))
         self.State = Record(real, ("h", "H", "u", "X", "c"))
         self.Slopes = Record(real, ("H", "u", "X", "dry"))
         terms = ("mass", "momentum") if self.flat else ("mass", "momentum", "hZ", "Z", "X2", "Xm1")
@@ -233,7 +235,7 @@ class RestBalance(PairScheme):
             lo = ti.min(sums.Xm1_lo + 1, X_i)
             hi = ti.max(sums.Xm1_hi + 1, X_i)
             x_bar = X_i
-            if ti.abs(sums.Xm1) > self.real(self.xbar_tol):
+            if ti.abs(sums.Xm1) > self.real(self.xbar_tol):      # else round-off (scheme_notes §1)
                 x_bar = ti.min(ti.max(self.real(0.5) * sums.X2 / sums.Xm1, lo), hi)
             rate_hu = (-sums.momentum + self.real(0.5) * g * (sums.hZ + H_i * H_i * sums.X2)
                        - g * x_bar * H_i * (sums.Z + H_i * sums.Xm1))

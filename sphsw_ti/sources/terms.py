@@ -34,7 +34,7 @@ class SourceFields:
     STAGES = 3
 
     def __init__(self, scene, rain_steps):
-        n, real = scene.n, scene.real
+        n, real = scene.size, scene.real          # over the scene's allocated particles
         self.n, self.m = n, rain_steps
         fb = ti.FieldsBuilder()
         self.k = ti.field(real)                  # friction factor per particle
@@ -56,11 +56,16 @@ class SourceFields:
 
     def write(self, k=None, rain=None, infiltration=None):
         real = np.float64 if self.k.dtype == ti.f64 else np.float32
-        self.k.from_numpy((np.zeros(self.n) if k is None else k).astype(real))
+        coef = np.zeros(self.n)
+        if k is not None:
+            coef[:len(k)] = k
+        self.k.from_numpy(coef.astype(real))
         if rain is not None:
             times, rates = rain
             self.rain_t.from_numpy(np.asarray(times, dtype=np.float64))
-            self.rain.from_numpy(rates.astype(real))
+            table = np.zeros((self.m, self.n))
+            table[:, :rates.shape[1]] = rates
+            self.rain.from_numpy(table.astype(real))
         self.infil[None] = 0.0 if infiltration is None else infiltration
         self.clear()
 

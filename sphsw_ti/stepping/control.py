@@ -1,7 +1,7 @@
 """Step-size control: the step a time step attempts, its landing on ``t_end``, and the rejection
 of an attempt whose stages break the positivity bound (docs/scheme_notes.md §2b, §2d).
 
-``dt = cfl / (lambda * abs_sum)`` from the speed at the start of the step (at least the scene's
+``dt = cfl / (lambda * bound_sum)`` from the speed at the start of the step (at least the scene's
 ``lam_floor``, and with open ends the speed of their ghost states: an inflow into a still
 domain), shortened to land exactly on ``t_end``. An intermediate stage whose input is faster
 than the step allows rejects the attempt: the remaining stages run with ``dt = 0``, the last one
@@ -12,26 +12,26 @@ as without rejection; ``max_retries`` rejections in a row at most.
 """
 import taichi as ti
 
-from ..scheme.base import SceneValue
+from ..runtime.fields import SceneValue
 
 
 @ti.data_oriented
 class StepControl:
     """The step-size rules over the fields' run scalars (``dt``, ``lam``, ``rejected``,
-    ``retries``, ``dt_retry``...); ``lam_floor`` is the scene's field of that name."""
+    ``retries``, ``dt_retry``...); ``lam_floor``, ``bound_sum`` and ``half_inv_dx`` are the
+    scene's fields of those names."""
 
     lam_floor = SceneValue()
+    bound_sum = SceneValue()
+    half_inv_dx = SceneValue()
 
-    def __init__(self, fields, ghosts, *, abs_sum, fixed_step, has_series, predicted,
-                 half_inv_dx):
+    def __init__(self, fields, ghosts, *, fixed_step, has_series, predicted):
         self.scene = self.fields = fields
         self.real = fields.real
         self.ghosts = ghosts
-        self.abs_sum = float(abs_sum)
         self.fixed_step = bool(fixed_step)
         self.has_series = bool(has_series)
         self.predicted = bool(predicted)
-        self.half_inv_dx = float(half_inv_dx)
 
     @ti.func
     def speed(self, t0):
@@ -58,7 +58,7 @@ class StepControl:
             if adaptive:
                 dt = remaining
                 if lam > 0.0:
-                    dt = fld.cfl[None] / (lam * self.abs_sum)
+                    dt = fld.cfl[None] / (lam * self.bound_sum)
                 if fld.dt_retry[None] > 0.0:
                     dt = ti.min(dt, fld.dt_retry[None])
         finishing = dt >= remaining
@@ -95,9 +95,9 @@ class StepControl:
         step's bound (the remaining stages become no-ops, ``dt = 0``)."""
         fld = self.fields
         lam_s = ti.max(ti.cast(fld.lam[None], ti.f64), lam)
-        if can_reject and fld.rejected[None] == 0 and dt * lam_s * self.abs_sum > 1.0:
+        if can_reject and fld.rejected[None] == 0 and dt * lam_s * self.bound_sum > 1.0:
             fld.rejected[None] = 1
-            fld.dt_retry[None] = fld.cfl[None] / (lam_s * self.abs_sum)
+            fld.dt_retry[None] = fld.cfl[None] / (lam_s * self.bound_sum)
             fld.dt[None] = 0.0
 
     @ti.func

@@ -5,8 +5,8 @@ Every stage is a forward-Euler step blended with the step's initial state ``u0 =
 
     dst = u0 + (1 - a) (src + dt L(src) - u0),
 
-positive while ``dt * lambda * abs_sum <= 1`` for the wave speed ``lambda`` of the stage's
-input (``abs_sum = sum_k c_k``, doubled at order 2: MUSCL's midpoint values of a particle may
+positive while ``dt * lambda * bound_sum <= 1`` for the wave speed ``lambda`` of the stage's
+input (``bound_sum = sum_k c_k``, doubled at order 2: MUSCL's midpoint values of a particle may
 hold twice its content). A stage fills the ghosts (``boundaries.ghosts``), books the water
 through the open ends (``boundaries.booking``), sweeps the pairs (``assembly``) into the stage
 update (``update.py``); the step's size and its rejection are ``control.py``'s.
@@ -18,6 +18,7 @@ import taichi as ti
 
 from ..assembly import ParticleAssembly
 from ..boundaries.booking import Booking
+from ..runtime.fields import SceneValue
 from .control import StepControl
 from .integrators import stage_times
 from .update import StageUpdate
@@ -28,28 +29,28 @@ class Stepper:
     """The stages of the integrator of ``choices`` (``Choices``, ``run/solver.py``) over one scene's
     fields, the pair ``scheme``'s pairs swept by ``assembly_class``, the ends by ``ghosts``."""
 
+    count = SceneValue()      # particles in use
+
     def __init__(self, fields, choices, scheme, assembly_class, ghosts, sources=None):
-        coefficients, order = choices.coefficients, choices.order
-        self.fields = fields
+        reach, order = choices.reach, choices.order
+        self.scene = self.fields = fields
         self.scheme = scheme
         self.real = fields.real
         self.sources = sources
         self.has_sources = sources is not None
         self.ghosts = ghosts
         self.update = StageUpdate(fields, scheme, sources)
-        self.assembly = assembly_class(fields, scheme, self.update, coefficients, order)
+        self.assembly = assembly_class(fields, scheme, self.update, reach, order)
         # one pair at a time, as every assembly evaluates it (the open ends' booking)
-        self.booking = Booking(fields, ParticleAssembly(fields, scheme, self.update,
-                                                        coefficients, order),
-                               tuple(ghosts.specs.values()), coefficients)
+        self.booking = Booking(fields, ParticleAssembly(fields, scheme, self.update, reach, order),
+                               tuple(ghosts.specs.values()), reach)
         self.stage_weights = tuple(choices.stage_weights)
         self.fixed_step = bool(choices.fixed_step)
-        self.n, self.G = fields.n, fields.G
+        self.G = fields.G
         self.predicted = scheme.predicted
         # MUSCL–Hancock: the predictor's dt / (2 dx)
-        self.control = StepControl(fields, ghosts, abs_sum=choices.abs_sum,
-                                   fixed_step=self.fixed_step, has_series=ghosts.has_series,
-                                   predicted=self.predicted, half_inv_dx=0.5 * choices.inv_spacing)
+        self.control = StepControl(fields, ghosts, fixed_step=self.fixed_step,
+                                   has_series=ghosts.has_series, predicted=self.predicted)
         # each stage's input time, as a fraction of dt
         self.stage_times = list(stage_times(self.stage_weights))
         if self.predicted:
@@ -57,9 +58,7 @@ class Stepper:
             # boundary state then, not predicted (a wall's or a period's mirror the predicted
             # interior, so they are predicted like it)
             self.stage_times = [0.5]
-            specs = ghosts.specs
-            self.update.predict_lo = 0 if specs["left"].is_open else -self.G
-            self.update.predict_hi = self.n if specs["right"].is_open else self.n + self.G
+            self.update.predict_open = (ghosts.specs["left"].is_open, ghosts.specs["right"].is_open)
         # Per stage: (source, destination, in place?, track the wave speed?). Stage s reads the
         # previous stage's output; the last writes the state, in place for forward Euler when
         # the assembly allows it, else through a buffer copied back.
@@ -89,7 +88,7 @@ class Stepper:
         """``(h, hu) = src`` and its wave speed: forward Euler through a buffer (an assembly
         that cannot update in place), or a rejected in-place MUSCL–Hancock attempt's state."""
         fld = self.fields
-        for i in range(self.n):
+        for i in range(self.count):
             fld.h[i] = src_h[i]
             fld.hu[i] = src_hu[i]
             if ti.static(not self.fixed_step):
@@ -98,7 +97,7 @@ class Stepper:
     @ti.func
     def _restore(self, dst_h: ti.template(), dst_hu: ti.template()):
         """``dst = (h, hu)``: the last stage of a rejected attempt then rewrites the initial state."""
-        for i in range(self.n):
+        for i in range(self.count):
             dst_h[i] = self.fields.h[i]
             dst_hu[i] = self.fields.hu[i]
 
@@ -181,21 +180,21 @@ class Stepper:
         fld.lam[None] = ti.cast(0.0, self.real)
         fld.dt_retry[None] = 0.0
         fld.retries[None] = 0
-        for i in range(self.n):
+        for i in range(self.count):
             ti.atomic_max(fld.lam[None], self.scheme.wave_speed(fld.h[i], fld.hu[i], fld.Z[i]))
 
     @ti.kernel
     def save_state(self, h: ti.types.ndarray(), hu: ti.types.ndarray()):
         """``(h, hu)`` of particles ``-G .. n + G - 1`` into two device arrays (a run that
         may have to be redone: no host round trip)."""
-        for i in range(-self.G, self.n + self.G):
+        for i in range(-self.G, self.count + self.G):
             h[i + self.G] = self.fields.h[i]
             hu[i + self.G] = self.fields.hu[i]
 
     @ti.kernel
     def restore_state(self, h: ti.types.ndarray(), hu: ti.types.ndarray()):
         """The inverse of ``save_state``."""
-        for i in range(-self.G, self.n + self.G):
+        for i in range(-self.G, self.count + self.G):
             self.fields.h[i] = h[i + self.G]
             self.fields.hu[i] = hu[i + self.G]
 
@@ -203,6 +202,6 @@ class Stepper:
     def total_depth(self) -> ti.f64:
         """``sum_i h_i``: NaN or Inf if any particle is (a max-reduction would skip NaN)."""
         total = 0.0
-        for i in range(self.n):
+        for i in range(self.count):
             total += ti.cast(self.fields.h[i], ti.f64)
         return total

@@ -4,20 +4,25 @@ MUSCL–Hancock's per-particle prediction (the scheme's predictor, then the sour
 step)."""
 import taichi as ti
 
+from ..runtime.fields import SceneValue
+
 
 @ti.data_oriented
 class StageUpdate:
     """The stage at one particle: blend, clip ``h < 0`` (a diagnostic sum), new wave speed."""
 
+    count = SceneValue()      # particles in use
+
     def __init__(self, fields, scheme, sources=None):
-        self.fields, self.scheme = fields, scheme
+        self.scene = self.fields = fields
+        self.scheme = scheme
         self.real = fields.real
         self.predicted = scheme.predicted     # an armed attempt rejects a depth below round-off
         self.backup = None      # in-place MUSCL–Hancock: the buffer that keeps the state at t
         self.has_backup = False
         # the particles it predicts: not an open end's ghosts (they are the boundary's state at
         # t + dt/2, filled then), set by the stepper
-        self.predict_lo, self.predict_hi = -fields.G, fields.n + fields.G
+        self.predict_open = (False, False)
         self.sources = sources         # sources.terms.SourceTerms or None (compiled away)
         self.has_sources = sources is not None
 
@@ -29,12 +34,14 @@ class StageUpdate:
         friction balances the flux terms on a steady flow, and the predicted state must keep
         that balance, at the open ends too."""
         out = state
-        if m >= self.predict_lo and m < self.predict_hi:
+        lo = 0 if ti.static(self.predict_open[0]) else -self.fields.G
+        hi = self.count if ti.static(self.predict_open[1]) else self.count + self.fields.G
+        if m >= lo and m < hi:
             out = self.scheme.predict(state, slopes, f)
             if ti.static(self.has_sources and self.scheme.predicted):
                 if f != 0.0 and slopes.dry == 0.0:
                     half = ti.cast(0.5 * self.fields.dt[None], self.real)
-                    edge = ti.min(ti.max(m, 0), self.fields.n - 1)
+                    edge = ti.min(ti.max(m, 0), self.count - 1)
                     hu0 = out.h * out.u
                     h, hu, _, _ = self.sources.local(edge, half, out.h, hu0)
                     if h != out.h or hu != hu0:        # (no source: the same bits)

@@ -38,8 +38,8 @@ FAR = -10.0   # canvas coordinate of hidden vertices (outside [0, 1])
 @dataclass
 class Scene:
     """What a panel draws: depth ``h`` and ground ``Z`` fields (Taichi, real particles at
-    ``0..n-1``) on the lattice ``x_i = x0 + (i + 1/2) dx``; ``z_datum`` is added to ``Z`` for the
-    user's axis values."""
+    ``0..n-1`` after ``ghosts`` entries; None: as many before as after) on the lattice
+    ``x_i = x0 + (i + 1/2) dx``; ``z_datum`` is added to ``Z`` for the user's axis values."""
     h: object
     Z: object
     n: int
@@ -48,6 +48,13 @@ class Scene:
     z_datum: float = 0.0
     name: str = ""
     owner: object = None      # what keeps the fields alive (a Simulation), if anything
+    ghosts: int = None
+
+    def interior(self, field):
+        """``field``'s values at the real particles, as a numpy array."""
+        values = field.to_numpy()
+        G = (values.shape[0] - self.n) // 2 if self.ghosts is None else self.ghosts
+        return values[G:G + self.n]
 
 
 def scene_of(obj, name="") -> Scene:
@@ -55,14 +62,13 @@ def scene_of(obj, name="") -> Scene:
     if isinstance(obj, Scene):
         return obj
     view = obj.fields
-    return Scene(view.h, view.Z, view.n, view.x0, view.dx, view.z_datum, name, view.owner)
+    return Scene(view.h, view.Z, view.n, view.x0, view.dx, view.z_datum, name, view.owner,
+                 view.ghosts)
 
 
 def default_box(scene: Scene, headroom=0.15):
     """``(x_lo, x_hi, y_lo, y_hi)`` in the user's datum, from the scene's current state."""
-    Z = scene.Z.to_numpy()
-    G = (Z.shape[0] - scene.n) // 2
-    Z, h = Z[G:G + scene.n], scene.h.to_numpy()[G:G + scene.n]
+    Z, h = scene.interior(scene.Z), scene.interior(scene.h)
     lo, hi = float(Z.min()), float(max((Z + h).max(), Z.max()))
     span = hi - lo if hi > lo else 1.0
     zd = scene.z_datum
@@ -357,10 +363,9 @@ class Renderer:
         self._texts = []
         for ax, panel, lines in zip(self._axes, self.panels, huds):
             s = panel.scene
-            G = (s.Z.shape[0] - s.n) // 2
             idx = np.minimum(np.arange(panel.m) * panel.stride, s.n - 1)
-            Z = s.Z.to_numpy()[G:G + s.n][idx].astype(np.float64)
-            h = s.h.to_numpy()[G:G + s.n][idx].astype(np.float64)
+            Z = s.interior(s.Z)[idx].astype(np.float64)
+            h = s.interior(s.h)[idx].astype(np.float64)
             x = s.x0 + (idx + 0.5) * s.dx
             x[0], x[-1] = panel.box[0], panel.box[1]
             wet_depth = panel.wet_depth
