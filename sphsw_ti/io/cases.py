@@ -48,7 +48,7 @@ from ..discretization.lattice import UniformLattice
 from ..run.options import Options
 from ..run.simulation import Simulation
 from ..sources import specs as sources
-from . import problems
+from . import budget, problems
 from . import profiles as measured
 
 TOP_KEYS = {"description", "problem", "domain", "n", "t_end", "output_times", "bc",
@@ -96,6 +96,7 @@ class Case:
     digest: str = None        # sha256 of the case file's text
     files: dict = None        # {role: {"path", "sha256"}} of every data file it reads
     allow_code: bool = False  # whether problem = "module:function" may be imported
+    force: bool = False       # past budget.MAX_MEMORY (up to the memory available)
 
     def setup(self) -> problems.Setup:
         return problems.make(self.problem, self.parameters, self.options.g, self.options.dtype,
@@ -125,14 +126,25 @@ class Case:
         """The same case with other solver options (validated)."""
         return dataclasses.replace(self, options=self.options.replace(**changes))
 
+    def check_memory(self, n=None, snapshots=None):
+        """The memory of a run at ``n`` keeping ``snapshots`` states (default: the output
+        times and the final one) within ``budget``; ``CaseError`` says what it needs."""
+        snapshots = len({*self.output_times, self.t_end}) if snapshots is None else snapshots
+        try:
+            budget.check_run_memory(self.n if n is None else n, snapshots, force=self.force)
+        except ValueError as exc:
+            raise CaseError(f"{self.source or self.name}: {exc}") from None
+
     def check_lattice(self, n=None):
         """The lattice ``domain``/``n`` must give a usable spacing; ``CaseError`` names ``domain``."""
         check_lattice(self.source or self.name, self.domain, self.n if n is None else n,
                       self.options)
 
     def simulation(self, n=None):
-        """The ``Simulation`` this case describes, optionally at another ``n``."""
+        """The ``Simulation`` this case describes, optionally at another ``n`` (its memory
+        checked first: ``budget.check_run_memory``)."""
         self.check_lattice(n)
+        self.check_memory(n)
         return Simulation(self.domain, self.n if n is None else n, options=self.options,
                           bc_base=self.base, **self.scene())
 
@@ -184,14 +196,14 @@ def check_lattice(path, domain, n, options) -> UniformLattice:
         raise CaseError(f"{path}: {exc}") from None
 
 
-def _times(path, key, values):
+def _times(path, key, values, what="finite numbers >= 0"):
     if not isinstance(values, (list, tuple)) or not values:
         raise CaseError(f"{path}: {key} must be a non-empty list of numbers")
     out = []
     for v in values:
         v = _number(path, key, v)
         if not math.isfinite(v):
-            raise CaseError(f"{path}: {key} must be finite numbers >= 0, got {v!r}")
+            raise CaseError(f"{path}: {key} must be {what}, got {v!r}")
         out.append(v)
     return sorted(out)
 
@@ -220,9 +232,10 @@ def sha256(data) -> str:
     return hashlib.sha256(data if isinstance(data, bytes) else data.encode()).hexdigest()
 
 
-def load(path, *, allow_code=False) -> Case:
+def load(path, *, allow_code=False, force=False) -> Case:
     """Read and validate a case file; raises ``CaseError`` naming the file and the bad key.
-    ``allow_code``: the case may name ``problem = "module:function"`` (importing it runs code)."""
+    ``allow_code``: the case may name ``problem = "module:function"`` (importing it runs code);
+    ``force``: its run may need more than ``budget.MAX_MEMORY`` (up to what is available)."""
     if isinstance(path, (str, os.PathLike)):
         path = Path(path)
     text, _ = _read(path)
@@ -230,10 +243,10 @@ def load(path, *, allow_code=False) -> Case:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"{path}: not valid TOML: {exc}") from None
-    return from_data(data, path, allow_code=allow_code, digest=sha256(text))
+    return from_data(data, path, allow_code=allow_code, digest=sha256(text), force=force)
 
 
-def from_data(data, path, *, base=None, allow_code=False, digest=None) -> Case:
+def from_data(data, path, *, base=None, allow_code=False, digest=None, force=False) -> Case:
     """A case from its tables ``data`` (a case file's, as ``tomllib`` reads it), which name
     their data files relative to ``base`` (default: the folder of ``path``); ``path`` names
     the case in errors."""
@@ -289,6 +302,11 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None) -> Case:
         raise CaseError(f"{path}: output_times must lie in [0, t_end={t_end:g}], got "
                         f"{times[0] if times[0] < 0 else times[-1]!r}")
     n = _number(path, "n", data["n"], int)
+    lattice = check_lattice(path, domain, n, options)     # its positions are not built yet
+    try:        # before any array of n values is: the positions, the bed, the initial state
+        budget.check_run_memory(n, len({*times, t_end}), force=force)
+    except ValueError as exc:
+        raise CaseError(f"{path}: {exc}") from None
     bc = data["bc"] if "bc" in data else (setup.bc if setup.bc is not None else "wall")
     if base is None:
         base = path.parent if hasattr(path, "parent") else bundled_root()
@@ -327,7 +345,8 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None) -> Case:
         if unknown or "x" not in table:
             raise CaseError(f"{path}: [gauges] needs x = [...] and may have every or every_steps"
                             f"{'; unknown key ' + repr(unknown[0]) if unknown else ''}")
-        xs = _times(path, "[gauges] x", table["x"]) if isinstance(table["x"], list) else None
+        xs = (_times(path, "[gauges] x", table["x"], "finite positions")
+              if isinstance(table["x"], list) else None)
         if xs is None:
             raise CaseError(f"{path}: [gauges] x must be a list of positions")
         every = table.get("every")
@@ -336,8 +355,13 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None) -> Case:
             raise CaseError(f"{path}: [gauges] every and every_steps exclude each other")
         if every is not None:
             every = _number(path, "[gauges] every", every)
-            if not every > 0:
-                raise CaseError(f"{path}: [gauges] every must be > 0, got {every!r}")
+            if not (math.isfinite(every) and every > 0):
+                raise CaseError(f"{path}: [gauges] every must be a finite number > 0 (seconds), "
+                                f"got {every!r}")
+            try:
+                budget.check_gauges(budget.gauge_records(t_end, every) + len(times), len(xs))
+            except ValueError as exc:
+                raise CaseError(f"{path}: {exc}") from None
         if every_steps is not None:
             every_steps = _number(path, "[gauges] every_steps", every_steps, int)
             if every_steps < 1:
@@ -352,8 +376,7 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None) -> Case:
                 parameters=parameters, options=options, source=path, profile=profile,
                 gauges=gauges, base=str(base), friction=data.get("friction"),
                 rain=data.get("rain"), infiltration=data.get("infiltration"), data=data,
-                digest=digest, files=files, allow_code=allow_code)
-    lattice = check_lattice(path, domain, n, options)
+                digest=digest, files=files, allow_code=allow_code, force=force)
     _check_sources(path, case, setup, lattice.x)
     if profile is not None:
         a, b = domain

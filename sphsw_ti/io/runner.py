@@ -13,7 +13,7 @@ import numpy as np
 
 from ..run.callbacks import Gauges
 from ..run.options import Options
-from . import cases
+from . import budget, cases
 from .cases import Case, sha256
 
 # Refused before starting unless forced: more particle-steps than this (estimated from the
@@ -21,6 +21,35 @@ from .cases import Case, sha256
 # or more frames than MAX_FRAMES.
 MAX_WORK = 1e11
 MAX_FRAMES = 10_000
+MAX_FRAMES_FORCED = 1_000_000     # even with force: their times are held in memory
+
+
+def check_frames(frames, *, force=False, option="--frames"):
+    """Refuse (``ValueError``) more than ``MAX_FRAMES`` frames unless ``force`` (and more than
+    ``MAX_FRAMES_FORCED`` in any case), before their times or names are built."""
+    if frames is None:
+        return
+    if frames > MAX_FRAMES and not force:
+        raise ValueError(f"{option} {frames} is over the limit of {MAX_FRAMES} frames; "
+                         f"pass --force to write up to {MAX_FRAMES_FORCED}")
+    if frames > MAX_FRAMES_FORCED:
+        raise ValueError(f"{option} {frames} is over the limit of {MAX_FRAMES_FORCED} frames "
+                         f"(with --force)")
+
+
+def check_gauges(case: Case, t_final: float, steps=None):
+    """The gauge records of a run of ``case`` to ``t_final`` within ``budget.MAX_GAUGE_SAMPLES``
+    (``every_steps``: from the estimated ``steps``, when known)."""
+    if not case.gauges:
+        return
+    count = len(case.gauges["x"])
+    where = str(case.source or case.name)
+    if case.gauges.get("every"):
+        budget.check_gauges(budget.gauge_records(t_final, case.gauges["every"])
+                            + len(case.output_times), count, where=where)
+    if case.gauges.get("every_steps") and steps is not None:
+        budget.check_gauges(steps / case.gauges["every_steps"] + len(case.output_times) + 1,
+                            count, where=where, key="every_steps")
 
 
 def error_norms(h, h_exact):
@@ -60,10 +89,14 @@ def estimate_steps(sim, t_final: float) -> float:
     return t_final / (max(sim.cfl, 1e-300) * bound) if math.isfinite(bound) else 0.0
 
 
-def check_budget(sim, t_final: float, frames=None, *, force=False):
+def check_budget(sim, t_final: float, frames=None, *, force=False, case=None):
     """Refuse (``ValueError``) a run estimated above ``MAX_WORK`` particle-steps or with more
-    than ``MAX_FRAMES`` frames, unless ``force``; returns the estimated steps."""
+    than ``MAX_FRAMES`` frames, unless ``force``, and (``case``) with more gauge samples than
+    ``budget.MAX_GAUGE_SAMPLES``; returns the estimated steps."""
     steps = estimate_steps(sim, t_final)
+    check_frames(frames, force=force)
+    if case is not None:
+        check_gauges(case, t_final, steps)
     if force:
         return steps
     if not steps * sim.n <= MAX_WORK:
@@ -174,7 +207,7 @@ def case_record(case: Case) -> dict:
             "allow_code": case.allow_code}
 
 
-def case_from_results(json_path, *, allow_code=False) -> tuple[Case, dict]:
+def case_from_results(json_path, *, allow_code=False, force=False) -> tuple[Case, dict]:
     """The case a results JSON records (``case_record``) with the options it ran with, and its
     ``run`` (``n``, ``t_end``, ``frames``): what ``sphsw run --from`` reruns. The data files it
     read must be unchanged (their hashes); a ``ValueError`` names what differs."""
@@ -202,7 +235,7 @@ def case_from_results(json_path, *, allow_code=False) -> tuple[Case, dict]:
                              f"run (sha256 {digest[:12]}.. against {entry['sha256'][:12]}..)")
     name = cf.get("name") or Path(json_path).stem
     case = cases.from_data(cf["content"], Path(cf.get("path") or f"{name}.toml"), base=base,
-                           allow_code=allow_code, digest=cf.get("sha256"))
+                           allow_code=allow_code, digest=cf.get("sha256"), force=force)
     try:
         options = Options.from_mapping(rec["options"], f"{json_path} options")
     except (TypeError, ValueError) as exc:
@@ -223,6 +256,8 @@ def run_case(case: Case, *, n=None, t_end=None, on_output=None, frames=None, on_
     setup = case.setup()
     exact_applies, exact_why = case.exact_status(setup)
     t_final, times, _ = output_times(case, t_end)
+    check_gauges(case, t_final)
+    check_frames(frames, force=True)
     frame_at = {} if not frames else {t: k for k, t in enumerate(frame_times(t_final, frames))}
     outputs = set(times)
     sim = case.simulation(n) if sim is None else sim

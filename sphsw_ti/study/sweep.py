@@ -40,8 +40,8 @@ import numpy as np
 
 from ..boundaries.series import read_table
 from ..discretization.lattice import UniformLattice
-from ..io import cases, problems, runner
-from ..io.results import atomic_write, check_output_dir
+from ..io import budget, cases, problems, runner
+from ..io.results import Staged, check_output_dir
 from ..run import ensemble
 from ..run.ensemble import Ensemble
 from ..run.options import Options
@@ -146,36 +146,76 @@ def _draw(rng, p: Param, count):
     return rng.lognormal(a, b, count)
 
 
+def count_of(p: Param) -> int:
+    """How many grid values ``p`` gives (known before any is built)."""
+    if p.kind == "list":
+        return len(p.values)
+    k = p.values[2]
+    if k is None:
+        a, b = (f"{v:g}" for v in p.values[:2])
+        form = f"{a}:{b}:k" if p.kind == "range" else f"{p.kind}({a},{b},k)"
+        raise StudyError(f"--param {p.text}: give a count k ({p.name}={form}) or use "
+                         f"--samples K for a random design")
+    return k
+
+
 def values_of(p: Param, rng) -> list:
     """The grid values of ``p``: the list, the range, or ``k`` draws."""
+    k = count_of(p)
     if p.kind == "list":
         return list(p.values)
-    a, b, k = p.values
-    if k is None:
-        raise StudyError(f"--param {p.text}: give a count k (a:b:k, {p.kind}(a, b, k)) or use "
-                         f"--samples K for a random design")
+    a, b, _ = p.values
     if p.kind == "range":
         return [float(v) for v in np.linspace(a, b, k)]
     return [float(v) for v in _draw(rng, p, k)]
 
 
-def design(params, *, samples=None, seed=0) -> list[dict]:
-    """The design points: the grid of ``params`` or ``samples`` random points (seeded)."""
+def design_size(params, *, samples=None) -> int:
+    """The number of design points, known before any is built; ``StudyError`` over
+    ``MAX_MEMBERS`` (or for a parameter without its count)."""
     if not params:
         raise StudyError("a sweep needs at least one --param NAME=VALUES")
     names = [p.name for p in params]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise StudyError(f"--param {dup[0]!r} is given twice")
+    if samples is not None:
+        if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_MEMBERS:
+            raise StudyError(f"--samples must be an integer in [1, {MAX_MEMBERS}], got {samples!r}")
+        return samples
+    counts = [count_of(p) for p in params]
+    total = math.prod(counts)
+    if total > MAX_MEMBERS:
+        shape = f"{' x '.join(map(str, counts))} = " if len(counts) > 1 else ""
+        raise StudyError(f"the grid has {shape}{total} points; "
+                         f"the limit is {MAX_MEMBERS} members")
+    return total
+
+
+def check_memory(case, members: int, *, force=False):
+    """The sweep's memory (``budget.sweep_bytes`` at the case's ``n``, output times and gauges)
+    within ``budget``; ``StudyError`` says what it needs."""
+    _, times, _ = runner.output_times(case)
+    samples = 0.0
+    if case.gauges and case.gauges.get("every"):
+        samples = budget.gauge_records(times[-1], case.gauges["every"]) * len(case.gauges["x"])
+    need = budget.sweep_bytes(members, case.n, len(times), samples)
+    try:
+        budget.check_memory(f"a sweep of {members} members at n={case.n} with {len(times)} "
+                            f"output times", need, force=force,
+                            hint="the members (--param counts, --samples) or n")
+    except ValueError as exc:
+        raise StudyError(str(exc)) from None
+
+
+def design(params, *, samples=None, seed=0) -> list[dict]:
+    """The design points: the grid of ``params`` or ``samples`` random points (seeded)."""
+    design_size(params, samples=samples)          # before any value is built
+    names = [p.name for p in params]
     rng = np.random.default_rng(seed)
     if samples is None:
         lists = [values_of(p, rng) for p in params]
-        total = math.prod(len(v) for v in lists)
-        if total > MAX_MEMBERS:
-            raise StudyError(f"the grid has {total} points, more than {MAX_MEMBERS}")
         return [dict(zip(names, combo)) for combo in itertools.product(*lists)]
-    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_MEMBERS:
-        raise StudyError(f"--samples must be an integer in [1, {MAX_MEMBERS}], got {samples!r}")
     columns = []
     for p in params:
         if p.kind == "list":
@@ -524,7 +564,6 @@ def write(result, out_dir, name) -> tuple[Path, Path]:
     """``<name>_sweep.csv`` (one row per member; floats as ``repr``, so the file is the bits)
     and ``<name>_sweep.npz`` (parameters, states at the output times, errors, gauges)."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     table, states = out_dir / f"{name}_sweep.csv", out_dir / f"{name}_sweep.npz"
     cols = header(result)
 
@@ -539,19 +578,23 @@ def write(result, out_dir, name) -> tuple[Path, Path]:
         with open(path, "wb") as fh:
             np.savez_compressed(fh, **result["arrays"])
 
-    atomic_write(states, write_npz)
-    atomic_write(table, write_csv)
+    with Staged(out_dir) as staged:      # both files land, or neither (nor the folder)
+        staged.write(states.name, write_npz)
+        staged.write(table.name, write_csv)
+        staged.commit()
     return table, states
 
 
 def sweep(case_name, params, *, samples=None, seed=0, batch=None, workers=None,
           scheduler=None, out="out", progress=True, on_batch=None,
-          connect_timeout=10.0, allow_code=False) -> tuple[Path, Path, dict]:
+          connect_timeout=10.0, allow_code=False, force=False) -> tuple[Path, Path, dict]:
     """``sphsw sweep``: parse, validate, run, write; returns the table and states paths.
-    ``allow_code``: the case may name ``problem = "module:function"``."""
-    case = cases.load(cases.find(case_name), allow_code=allow_code)
+    ``allow_code``: the case may name ``problem = "module:function"``; ``force``: past
+    ``budget.MAX_MEMORY`` (up to the memory available)."""
+    case = cases.load(cases.find(case_name), allow_code=allow_code, force=force)
     parsed = [parse_param(p) if isinstance(p, str) else p for p in params]
     check_names(case, parsed)
+    check_memory(case, design_size(parsed, samples=samples), force=force)
     points = design(parsed, samples=samples, seed=seed)
     member_cases = validate(case, points)     # before a cluster starts or any member runs
     check_output_dir(out, (f"{case.name}_sweep.csv", f"{case.name}_sweep.npz"))

@@ -1,0 +1,102 @@
+"""Budgets a run's inputs are checked against before anything is allocated: the memory ``n``
+particles imply, and the gauge samples a run records.
+
+Memory of a run (``run_bytes``), measured with ``/usr/bin/time -v`` on ``sphsw run`` of a
+dam break at n = 2e6 (f64, MUSCL–Hancock): 506 MB peak with one output time, 864 MB with five,
+against 159 MB at n = 400 (Python, numpy and Taichi themselves). That is about 173 bytes a
+particle with one output time and 45 more for each further one: the lattice, the bed and the
+initial state on the host (with the temporaries of checking them), the Taichi fields
+(``h, hu, Z`` and the stage buffers) and, per output time, the snapshot ``x, Z, h, hu`` and its
+copy in the results file. ``PARTICLE_BYTES`` and ``SNAPSHOT_BYTES`` round these up.
+
+A sweep (``sweep_bytes``) keeps per member its states at the output times and its row, and
+runs its batches as ensembles: measured on ``sphsw sweep stoker`` (n = 400, three output
+times), 2000 members took 122 MB more than 10 did, 61 kB a member; ``MEMBER_BYTES`` and
+``MEMBER_SNAPSHOT_BYTES`` (per particle) and ``MEMBER_ROW_BYTES`` give 68 kB there.
+
+A run whose estimate exceeds ``MAX_MEMORY`` is refused unless forced; forced or not, it may not
+exceed the memory the machine has available (``available_memory``).
+"""
+from __future__ import annotations
+
+import os
+
+MAX_MEMORY = 4e9                 # bytes a run may take unless forced
+MAX_MEMORY_TEXT = "4 GB"
+PARTICLE_BYTES = 192             # per particle, with one output time (173 measured)
+SNAPSHOT_BYTES = 48              # per particle and further output time (45 measured)
+MEMBER_BYTES = 64               # per particle and member: its ensemble fields
+MEMBER_SNAPSHOT_BYTES = 32      # per particle, member and output time: h, hu and their copies
+MEMBER_ROW_BYTES = 4096         # its table row, case and design point
+MAX_GAUGE_SAMPLES = 1_000_000    # records x gauges of one run
+GAUGE_RECORD_BYTES = 432         # a record's tuple and its three arrays, plus 8 a gauge each
+
+
+def available_memory() -> float:
+    """Bytes the machine can give without swapping: ``MemAvailable`` of ``/proc/meminfo``,
+    else the physical memory (``os.sysconf``), else infinity where neither is known."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
+
+
+def run_bytes(n: int, snapshots: int = 1) -> float:
+    """Estimated peak bytes of a run of ``n`` particles keeping ``snapshots`` output states."""
+    return float(n) * (PARTICLE_BYTES + SNAPSHOT_BYTES * max(int(snapshots) - 1, 0))
+
+
+def sweep_bytes(members: int, n: int, snapshots: int, gauge_samples: float = 0.0) -> float:
+    """Estimated peak bytes of a sweep of ``members`` at ``n`` particles keeping ``snapshots``
+    output states and ``gauge_samples`` gauge samples each."""
+    per = (n * (MEMBER_BYTES + MEMBER_SNAPSHOT_BYTES * snapshots) + MEMBER_ROW_BYTES
+           + 32.0 * gauge_samples)
+    return float(members) * per
+
+
+def _gb(b: float) -> str:
+    return f"{b / 1e9:.3g} GB"
+
+
+def check_memory(what: str, need: float, *, force: bool = False, hint: str = ""):
+    """Refuse (``ValueError``) ``need`` bytes over ``MAX_MEMORY`` unless ``force``, and over the
+    available memory in any case; ``what`` says what needs them (``"n=2e8 with 3 output
+    times"``), ``hint`` what to lower."""
+    available = available_memory()
+    lower = f"; lower {hint}" if hint else ""
+    if need > available:
+        raise ValueError(f"{what} needs about {_gb(need)} of memory, more than the "
+                         f"{_gb(available)} this machine has available{lower}")
+    if need > MAX_MEMORY and not force:
+        raise ValueError(f"{what} needs about {_gb(need)} of memory; the limit is "
+                         f"{MAX_MEMORY_TEXT}{lower}, or pass --force (force=True) to use up to "
+                         f"the {_gb(available)} available")
+
+
+def check_run_memory(n: int, snapshots: int, *, force: bool = False, where: str = ""):
+    """``check_memory`` of a run of ``n`` particles with ``snapshots`` output times."""
+    prefix = f"{where}: " if where else ""
+    check_memory(f"{prefix}n={n} with {snapshots} output time{'s' if snapshots != 1 else ''}",
+                 run_bytes(n, snapshots), force=force, hint="n (--n) or the output times")
+
+
+def gauge_records(t_end: float, every: float) -> float:
+    """Records of gauges sampled ``every`` seconds up to ``t_end`` (and at the start)."""
+    return t_end / every + 1.0
+
+
+def check_gauges(records: float, gauges: int, *, where: str = "", key: str = "every"):
+    """Refuse (``ValueError``) more than ``MAX_GAUGE_SAMPLES`` records x gauges."""
+    samples = records * gauges
+    if not samples <= MAX_GAUGE_SAMPLES:
+        prefix = f"{where}: " if where else ""
+        raise ValueError(f"{prefix}[gauges] {key} gives about {records:.3g} records x {gauges} "
+                         f"gauge{'s' if gauges != 1 else ''} = {samples:.3g} samples; the limit "
+                         f"is {MAX_GAUGE_SAMPLES:.0e}: raise [gauges] {key} or shorten t_end")
