@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import io
 import os
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -52,6 +53,16 @@ def _positive_int(text):
     return value
 
 
+def _nonnegative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
 def _nonnegative_float(text):
     try:
         value = float(text)
@@ -83,8 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--movie", action="store_true",
                      help="with --frames: assemble them into <case>.gif (and .mp4 if ffmpeg exists)")
     run.add_argument("--force", action="store_true",
-                     help=f"run even when the estimate is over {MAX_WORK_TEXT} particle-steps "
-                          "or the frames over 10000")
+                     help=f"run even when the estimate is over {MAX_WORK_TEXT} particle-steps, "
+                          "the memory over 4 GB (up to what the machine has available) or the "
+                          "frames over 10000")
     run.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     run.set_defaults(func=cmd_run)
 
@@ -158,7 +170,8 @@ def _add_sweep(sub):
                             "lognormal(mu,sigma,k); several make a grid")
     sweep.add_argument("--samples", type=_positive_int, metavar="K",
                        help="a random design of K points instead of the grid")
-    sweep.add_argument("--seed", type=int, default=0, help="seed of the samples (default 0)")
+    sweep.add_argument("--seed", type=_nonnegative_int, default=0,
+                       help="seed of the samples, an integer >= 0 (default 0)")
     sweep.add_argument("--batch", type=_positive_int, metavar="B",
                        help="members per ensemble / Dask task (default: all, up to 1024, in "
                             "this process; about 2 tasks per worker on a cluster)")
@@ -169,6 +182,9 @@ def _add_sweep(sub):
                        help="send the batches to a running Dask scheduler (tcp://host:8786)")
     sweep.add_argument("--out", default="out",
                        help="output folder for <case>_sweep.csv and .npz (default: out)")
+    sweep.add_argument("--force", action="store_true",
+                       help="run even when the memory estimate is over 4 GB (up to what the "
+                            "machine has available)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     sweep.set_defaults(func=cmd_sweep)
 
@@ -177,16 +193,16 @@ def cmd_sweep(args) -> int:
     from ..study import sweep as study
     try:
         path = cases.find(args.case)
-        case = cases.load(path, allow_code=args.allow_code)
+        case = cases.load(path, allow_code=args.allow_code, force=args.force)
         _quiet_taichi(case.options.arch)
         table, states, result = study.sweep(
             args.case, args.param, samples=args.samples, seed=args.seed, batch=args.batch,
             workers=args.workers, scheduler=args.scheduler, out=args.out,
-            progress=not args.no_progress, allow_code=args.allow_code)
+            progress=not args.no_progress, allow_code=args.allow_code, force=args.force)
     except ERRORS as exc:
         return _fail(_first_line(exc))
-    except KeyboardInterrupt:
-        return _interrupted()
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
     failed = sum(1 for r in result["rows"] if r["status"] != "ok")
     retried = sum(r["retried"] for r in result["rows"])
     print(f"wrote {table} ({len(result['rows'])} members, {failed} failed, {retried} retried) "
@@ -212,7 +228,40 @@ def cmd_list(_args) -> int:
     return 0
 
 
-def _interrupted() -> int:
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where Python next runs, so that a terminated command cleans up
+    as an interrupted one does (no partial outputs, no temporary folders)."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, _frame):
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def _terminable():
+    """SIGTERM and SIGHUP raise ``Terminated`` while a command runs (main thread only)."""
+    previous = {}
+    try:
+        for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+            if sig is not None:
+                previous[sig] = signal.signal(sig, _terminate)
+    except ValueError:        # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _interrupted(exc=None) -> int:
+    if isinstance(exc, Terminated):
+        sys.stderr.write(f"sphsw: terminated ({signal.Signals(exc.signum).name})\n")
+        return 128 + exc.signum
     sys.stderr.write("sphsw: interrupted\n")
     return INTERRUPTED
 
@@ -225,8 +274,9 @@ def _load_for_run(args):
         if args.case is None:
             raise ValueError("run needs a case (a bundled name or a .toml file) or --from JSON")
         path = cases.find(args.case)
-        return path, cases.load(path, allow_code=args.allow_code)
-    case, run = runner.case_from_results(args.from_json, allow_code=args.allow_code)
+        return path, cases.load(path, allow_code=args.allow_code, force=args.force)
+    case, run = runner.case_from_results(args.from_json, allow_code=args.allow_code,
+                                         force=args.force)
     if args.case is not None and args.case != case.name and Path(args.case).stem != case.name:
         raise ValueError(f"--from {args.from_json} records case {case.name!r}, not {args.case!r}")
     args.n = run["n"] if args.n is None else args.n
@@ -240,12 +290,11 @@ def cmd_run(args) -> int:
     from ..io import runner
     if args.movie and not args.frames:
         return _fail("--movie needs --frames K (the frames it assembles into the movie)")
-    if args.frames and args.frames > runner.MAX_FRAMES and not args.force:
-        return _fail(f"--frames {args.frames} is over the limit of {runner.MAX_FRAMES} frames; "
-                     f"pass --force to write them anyway")
     try:
+        runner.check_frames(args.frames, force=args.force)     # before anything is read
         path, case = _load_for_run(args)
         t_final, _, skipped = runner.output_times(case, args.t_end)
+        runner.check_gauges(case, t_final)
         out = Path(args.out)
         targets = [f"{case.name}.npz", f"{case.name}.json"]
         if case.gauges:
@@ -257,11 +306,11 @@ def cmd_run(args) -> int:
         results.check_output_dir(out, targets)
         _quiet_taichi(case.options.arch)
         sim = case.simulation(args.n)
-        runner.check_budget(sim, t_final, args.frames, force=args.force)
+        runner.check_budget(sim, t_final, args.frames, force=args.force, case=case)
     except ERRORS as exc:
         return _fail(_first_line(exc))
-    except KeyboardInterrupt:
-        return _interrupted()
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
     if skipped:
         sys.stderr.write(f"sphsw: output times after t_end={t_final:g} skipped: "
                          f"{', '.join(f'{t:g}' for t in skipped)}\n")
@@ -278,34 +327,26 @@ def cmd_run(args) -> int:
 
     progress = None if args.no_progress else runner.Progress(t_final, label=case.name)
     movies = []
-    made_out = not out.exists()
     try:
-        with staged:
+        with staged:        # results, movies and frames: moved into place together, or removed
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", RuntimeWarning)
                 outcome = runner.run_case(case, n=args.n, t_end=args.t_end, frames=args.frames,
                                           on_frame=on_frame, progress=progress, sim=sim)
             for w in caught:      # boundary events: one line each (docs/open_boundaries.md)
                 sys.stderr.write(f"sphsw: warning: {w.message}\n")
-            movie_tmp = []
             if args.movie and staged.paths:
                 from ..viz.animate import movies as make_movies
-                movie_tmp = make_movies(staged.paths, staged.tmp / case.name)
-            with results.no_interrupt():
-                npz, js = results.save_results(outcome, out, case_path=path)
-                for m in movie_tmp:
-                    os.chmod(m, 0o666 & ~results.umask())
-                    os.replace(m, out / m.name)
+                for m in make_movies(staged.paths, staged.frames_folder() / case.name):
+                    staged.add(m, m.name)
                     movies.append(out / m.name)
-                frames = staged.commit()
+            npz, js = results.stage_results(outcome, staged, case_path=path)
+            frames = staged.commit()
     except (*ERRORS, KeyboardInterrupt) as exc:
         if progress is not None:
             progress.close()        # a terminal's progress line is cleared first
-        if made_out:                # leave no empty output folder behind either
-            with contextlib.suppress(OSError):
-                out.rmdir()
         if isinstance(exc, KeyboardInterrupt):
-            return _interrupted()
+            return _interrupted(exc)
         return _fail(_first_line(exc))
     err = outcome["errors"][-1] if outcome["errors"] else None
     line = (f"{case.name}: n={outcome['n']} t={outcome['snapshots'][-1]['t']:g} "
@@ -315,6 +356,8 @@ def cmd_run(args) -> int:
         line += f" net boundary inflow={outcome['mass_balance']['net_boundary_inflow']:+.4g}"
     if err:
         line += f" L1(h)={err['L1']:.3e} Linf(h)={err['Linf']:.3e}"
+    elif not outcome["exact"]["applies"]:
+        line += f" no exact solution: {outcome['exact']['why']}"
     print(line)
     print(f"wrote {npz} and {js}" + (f" and {results.gauges_path(out, case.name)}"
                                      if "gauges" in outcome else ""))
@@ -351,8 +394,8 @@ def cmd_view(args) -> int:
                   f"steps={summary['steps']}, mass drift={summary['mass_drift']:.2e}")
     except ERRORS as exc:
         return _fail(_first_line(exc))
-    except KeyboardInterrupt:
-        return _interrupted()
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
     return 0
 
 
@@ -362,6 +405,7 @@ def _record(case, args) -> int:
     from ..io import runner
     from ..viz.render import Renderer, hud_lines, write_frames
     out = Path(args.offscreen)
+    runner.check_frames(args.frames)
     results.check_output_dir(out, [f"{case.name}_{k:04d}.png" for k in range(args.frames)],
                             option="--offscreen")
     _quiet_taichi(case.options.arch)
@@ -370,11 +414,10 @@ def _record(case, args) -> int:
     runner.check_budget(sim, times[-1], args.frames)
     renderer = Renderer(sim, particles=args.particles, title=case.name)
     with results.StagedFrames(out, case.name) as staged:
-        paths = write_frames(sim, staged.folder(), times=times, prefix=case.name,
+        paths = write_frames(sim, staged.frames_folder(), times=times, prefix=case.name,
                              renderer=renderer, hud=lambda s: hud_lines(s, renderer))
         staged.paths = [Path(p) for p in paths]
-        with results.no_interrupt():
-            paths = staged.commit()
+        paths = staged.commit()
     print(f"wrote {len(paths)} frames {paths[0]} .. {Path(paths[-1]).name} "
           f"(t = 0 .. {times[-1]:g})")
     return 0
@@ -386,8 +429,8 @@ def cmd_plot(args) -> int:
         out = plot_results(args.results, times=args.times, out=args.out)
     except ERRORS as exc:
         return _fail(_first_line(exc))
-    except KeyboardInterrupt:
-        return _interrupted()
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
     print(f"wrote {out}")
     return 0
 
@@ -441,7 +484,11 @@ def main(argv=None) -> int:
     if args.command is None:
         return _fail("a command is required: run, view, plot, list, bench, report, stress, sweep "
                      "(see sphsw --help)")
-    return args.func(args)
+    with _terminable():
+        try:
+            return args.func(args)
+        except KeyboardInterrupt as exc:      # between a command's own handlers
+            return _interrupted(exc)
 
 
 if __name__ == "__main__":

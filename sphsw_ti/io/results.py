@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -77,24 +78,112 @@ def check_output_dir(out_dir, targets=(), *, option="--out"):
             raise OutputError(f"{option} {out}: {target} is a folder; the results file cannot replace it")
 
 
-def save_results(results: dict, out_dir, *, case_path=None) -> tuple[Path, Path]:
-    """``<case>.npz`` (x, Z, times, h and hu per output time, the case name and, if given, the
-    case file's path for ``sphsw plot``) and ``<case>.json`` (figures). Both targets are checked
-    before either is written."""
-    out = Path(out_dir)
-    npz_path, json_path = result_paths(out, results["case"])
-    check_output_dir(out, (npz_path.name, json_path.name))
+def make_folder(out: Path) -> list:
+    """``out`` and its missing parents, made; returns the folders made, deepest first (what
+    ``remove_folders`` removes again when they stay empty)."""
+    missing = []
+    probe = Path(out)
+    while not probe.exists() and probe.parent != probe:
+        missing.append(probe)
+        probe = probe.parent
     out.mkdir(parents=True, exist_ok=True)
+    return missing
+
+
+def remove_folders(made: list):
+    """Remove the folders ``make_folder`` made, deepest first, as long as they are empty."""
+    for folder in made:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
+
+
+class Staged:
+    """Output files written to hidden temporaries in ``out_dir`` (``write``) and moved into
+    place together by ``commit`` (``no_interrupt`` around the renames only); ``discard``, or
+    leaving a ``with`` block without committing, removes the temporaries and the folders made
+    for them: an interrupted or failed run leaves nothing."""
+
+    def __init__(self, out_dir):
+        self.out = Path(out_dir)
+        self.made = None
+        self.pending = []          # (temporary, target)
+
+    def folder(self) -> Path:
+        if self.made is None:
+            self.made = make_folder(self.out)
+        return self.out
+
+    def write(self, name, write) -> Path:
+        """``write(tmp)`` writes the file that ``commit`` moves to ``out_dir/name``."""
+        target = self.folder() / name
+        fd, tmp = tempfile.mkstemp(dir=self.out, prefix=f".{name}.", suffix=".tmp")
+        os.close(fd)
+        self.pending.append((Path(tmp), target))
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~umask())
+        return target
+
+    def add(self, tmp, name):
+        """A file already written (e.g. a movie) that ``commit`` moves to ``out_dir/name``."""
+        os.chmod(tmp, 0o666 & ~umask())
+        self.pending.append((Path(tmp), self.folder() / name))
+
+    def _replace(self):
+        done = []
+        for tmp, target in self.pending:
+            os.replace(tmp, target)
+            done.append(target)
+        self.pending = []
+        return done
+
+    def commit(self) -> list:
+        """Move every file into place; returns their paths."""
+        with no_interrupt():
+            done = self._replace()
+        self.made = []
+        return done
+
+    def discard(self):
+        for tmp, _ in self.pending:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        self.pending = []
+        if self.made:
+            remove_folders(self.made)
+        self.made = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.discard()
+        return False
+
+
+def stage_results(results: dict, staged: Staged, *, case_path=None) -> tuple[Path, Path]:
+    """Write ``<case>.npz`` (x, Z, times, h and hu per output time, the case name, the case
+    file's path for ``sphsw plot`` and ``exact_applies``/``exact_why``: whether the case's
+    exact solution is its own) and ``<case>.json`` (figures), and ``<case>_gauges.csv``, into
+    ``staged`` (moved into place by its ``commit``). Every target is checked first."""
+    out = staged.out
+    npz_path, json_path = result_paths(out, results["case"])
+    gauges = results.get("gauges")
+    names = [npz_path.name, json_path.name]
+    if gauges is not None:
+        names.append(gauges_path(out, results["case"]).name)
+    check_output_dir(out, names)
     snaps = results["snapshots"]
     try:
         source = "" if case_path is None else str(Path(os.fspath(case_path)).resolve())
     except TypeError:      # a package resource that is not a file path
         source = str(case_path)
-
-    gauges = results.get("gauges")
     extra = {} if gauges is None else {f"gauge_{k}": v for k, v in gauges.items()}
-    if gauges is not None:
-        check_output_dir(out, (gauges_path(out, results["case"]).name,))
+    exact = results.get("exact")
+    if exact is not None:
+        extra.update(exact_applies=np.array(bool(exact["applies"])),
+                     exact_why=np.array(str(exact["why"])))
 
     def write_npz(tmp):
         with open(tmp, "wb") as fh:
@@ -111,70 +200,112 @@ def save_results(results: dict, out_dir, *, case_path=None) -> tuple[Path, Path]
         with open(tmp, "w") as fh:
             json.dump(summary, fh, indent=2, default=str)
 
-    atomic_write(npz_path, write_npz)
-    atomic_write(json_path, write_json)
+    staged.write(npz_path.name, write_npz)
+    staged.write(json_path.name, write_json)
     if gauges is not None:
-        atomic_write(gauges_path(out, results["case"]), lambda tmp: write_gauge_csv(gauges, tmp))
+        staged.write(names[2], lambda tmp: write_gauge_csv(gauges, tmp))
     return npz_path, json_path
 
 
-class StagedFrames:
+def save_results(results: dict, out_dir, *, case_path=None) -> tuple[Path, Path]:
+    """``stage_results`` and commit: the files land together, or none does."""
+    with Staged(out_dir) as staged:
+        paths = stage_results(results, staged, case_path=case_path)
+        staged.commit()
+    return paths
+
+
+FRAME_NAME = r"_\d{4,}\.png"      # <prefix>_0000.png ... as StagedFrames names them
+
+
+class StagedFrames(Staged):
     """PNG frames written into a hidden temporary folder inside ``out_dir`` and moved to
-    ``out_dir/<prefix>_0000.png``... by ``commit``; ``discard`` (or an exception inside
-    ``with``) removes them, so an interrupted run leaves no partial frame set."""
+    ``out_dir/<prefix>_0000.png``... by ``commit``, which also removes the frames and movies
+    of an earlier run of that prefix that the new ones do not replace (a rerun with frames
+    replaces the whole set);
+    ``discard`` (or an exception inside ``with``) removes them, so an interrupted run leaves
+    no partial frame set."""
 
     def __init__(self, out_dir, prefix):
-        self.out, self.prefix = Path(out_dir), prefix
+        super().__init__(out_dir)
+        self.prefix = prefix
         self.tmp = None
         self.paths = []
+        self.frames = []
 
-    def folder(self) -> Path:
+    def frames_folder(self) -> Path:
         """The hidden temporary folder (made on first use, with ``out_dir``)."""
         if self.tmp is None:
-            self.out.mkdir(parents=True, exist_ok=True)
-            self.tmp = Path(tempfile.mkdtemp(dir=self.out, prefix=f".{self.prefix}_frames."))
+            self.tmp = Path(tempfile.mkdtemp(dir=self.folder(), prefix=f".{self.prefix}_frames."))
         return self.tmp
 
     def path(self, k) -> Path:
-        p = self.folder() / f"{self.prefix}_{k:04d}.png"
+        p = self.frames_folder() / f"{self.prefix}_{k:04d}.png"
         self.paths.append(p)
         return p
 
     def final(self, p) -> Path:
         return self.out / Path(p).name
 
-    def commit(self) -> list:
+    def stale(self) -> list:
+        """Frames of this prefix in ``out_dir``, and its movies (``<prefix>.gif``, ``.mp4``),
+        that the new set does not replace."""
+        if not self.out.is_dir():
+            return []
+        pattern = re.compile(re.escape(self.prefix) + r"(" + FRAME_NAME + r"|\.gif|\.mp4)$")
+        new = {Path(p).name for p in self.paths} | {t.name for _, t in self.pending}
+        return [p for p in self.out.iterdir() if pattern.match(p.name) and p.name not in new
+                and not p.is_dir()]
+
+    def _replace(self):
         mode = 0o666 & ~umask()
-        done = []
+        stale = self.stale() if self.paths else []
+        done = super()._replace()
+        self.frames = []
         for p in self.paths:
             os.chmod(p, mode)
             os.replace(p, self.final(p))
-            done.append(self.final(p))
-        self.discard()
-        return done
+            self.frames.append(self.final(p))
+        for p in stale:
+            with contextlib.suppress(OSError):
+                p.unlink()
+        return done + self.frames
+
+    def commit(self) -> list:
+        """Move the files and frames into place; returns the frames' paths."""
+        super().commit()
+        if self.tmp is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            self.tmp = None
+        return self.frames
 
     def discard(self):
         if self.tmp is not None:
             shutil.rmtree(self.tmp, ignore_errors=True)
             self.tmp = None
+        super().discard()
 
-    def __enter__(self):
-        return self
 
-    def __exit__(self, *exc):
-        self.discard()
-        return False
+DEFERRED = (signal.SIGINT, signal.SIGTERM) + ((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ())
 
 
 @contextmanager
 def no_interrupt():
-    """Defer Ctrl-C while the outputs are moved into place (milliseconds), so they land whole."""
+    """Defer Ctrl-C (and SIGTERM, SIGHUP) while the outputs are moved into place
+    (milliseconds: renames only), so they land whole; a signal that came meanwhile is delivered
+    again after the block."""
+    caught = []
+    previous = {}
     try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        for sig in DEFERRED:
+            previous[sig] = signal.signal(sig, lambda signum, _frame: caught.append(signum))
     except ValueError:            # not the main thread: nothing to defer
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(caught):
+            os.kill(os.getpid(), sig)
