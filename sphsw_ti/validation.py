@@ -47,21 +47,55 @@ def magnitude_limit(g: float, dtype: str = "f64") -> float:
     return (big / 1e6) ** (1.0 / 3.0) / max(float(g), 1.0)
 
 
+def is_number(value) -> bool:
+    """A real number (Python or numpy), not a bool, a string or bytes."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def real_array(name, value, what):
+    """``value`` (a number or a nested sequence/array of them) as a float64 array; a
+    ``ValueError`` naming ``name`` for booleans, strings, bytes, objects or complex values
+    (numpy would read ``"1.0"``, ``b"1"`` and ``True`` as 1)."""
+    if isinstance(value, np.ndarray):
+        arr = value
+    elif is_number(value):
+        return np.asarray(float(value))
+    elif isinstance(value, (str, bytes, bool, np.bool_)) or value is None:
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    elif isinstance(value, numbers.Complex):
+        raise ValueError(f"{name} must be real, got {value!r}")
+    else:        # a sequence: each element looked at (numpy would turn [1, True] into [1, 1])
+        try:
+            arr = np.asarray(value, dtype=object)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be {what}") from None
+        if arr.size and not all(is_number(v) for v in arr.flat):
+            bad = next(v for v in arr.flat if not is_number(v))
+            raise ValueError(f"{name} must be {what}, got an element {bad!r}")
+    if np.iscomplexobj(arr):
+        raise ValueError(f"{name} must be real, got complex values")
+    if arr.dtype.kind == "O" and arr.size and all(is_number(v) for v in arr.flat):
+        arr = arr.astype(np.float64)
+    if arr.dtype.kind not in "iuf":
+        kinds = {"b": "booleans", "U": "strings", "S": "bytes", "O": "objects"}
+        raise ValueError(f"{name} must be {what}, got {kinds.get(arr.dtype.kind, arr.dtype)}"
+                         + (f" ({arr.flat[0]!r}...)" if arr.size else ""))
+    return arr.astype(np.float64, copy=False)
+
+
 def profile(name, value, x, *, nonnegative=False, limit=None):
-    """A number, a callable of x, or an array of length n, as a finite float64 array."""
+    """A number, a callable of x, or an array of length n (numbers: booleans, strings and
+    bytes are refused), as a finite float64 array."""
+    what = f"a number, a callable of x, or an array of length {x.size}"
     if callable(value):
         try:
             arr = value(x.copy())
         except Exception as exc:  # a user callable failing is a bad parameter
             raise ValueError(f"{name}: calling it on the particle positions failed: {exc}") from exc
+        what = "numbers (what its callable returns)"
     else:
         arr = value
-    if np.iscomplexobj(arr):
-        raise ValueError(f"{name} must be real, got complex values")
-    try:
-        arr = np.asarray(arr, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, a callable of x, or an array of length {x.size}") from None
+    arr = real_array(name, arr, what)
     if arr.ndim == 0:
         arr = np.full(x.size, float(arr))
     if arr.shape != x.shape:

@@ -246,7 +246,7 @@ def _ghost(bc, h_e, hu_e, side, *, far=None, t=0.0):
     lat.bc_events_left[None] = lat.bc_events_right[None] = 0
     _fill(parts.stepper, t)
     hg, qg = lat.h.to_numpy(), lat.hu.to_numpy()
-    i = 0 if side < 0 else -1
+    i = 0 if side < 0 else lat.G + n        # the ghost next to the end (the tree is padded)
     ev = lat.bc_events_left[None] if side < 0 else lat.bc_events_right[None]
     return hg[i], qg[i], ev
 
@@ -330,5 +330,5 @@ def test_a_csv_hydrograph_is_read_and_a_bad_row_is_named(tmp_path):
     assert series.parse_value("left", "discharge", str(good)).values.tolist() == [1.0, 2.0]
     bad = tmp_path / "bad.csv"
     bad.write_text("t,q\n0,1.0\n10,abc\n")
-    with pytest.raises(ValueError, match=r"bad.csv: row 3 must be two numbers"):
+    with pytest.raises(ValueError, match=r"bad.csv: line 3 must be two numbers"):
         series.parse_value("left", "discharge", str(bad))

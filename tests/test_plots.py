@@ -54,7 +54,11 @@ def test_plot_without_an_exact_solution_has_three_panels(stoker_run, tmp_path):
 
 
 def test_pick_times_and_velocity():
-    assert plots.pick_times([0.0, 1.0, 2.0], [0.9, 2.2]) == [1, 2]
+    notes = []
+    assert plots.pick_times([0.0, 1.0, 2.0], [0.9, 2.0], notes=notes) == [1, 2]
+    assert notes == ["--times 0.9 plotted as the stored t = 1"]
+    with pytest.raises(ValueError, match=r"--times 2.2 is outside the stored times \[0, 2\]"):
+        plots.pick_times([0.0, 1.0, 2.0], [0.9, 2.2])
     assert len(plots.pick_times(np.arange(20.0))) == 6
     u = plots.velocity(np.array([0.0, 2.0]), np.array([1.0, 1.0]))
     assert np.isnan(u[0]) and u[1] == 0.5

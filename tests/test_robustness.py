@@ -18,33 +18,47 @@ ENV = {**os.environ, "PYTHONPATH": ROOT}
 MAX_RSS_MB = 1024          # issue 25: every refused reproducer peaks under 1 GB
 
 
-def measured(args, tmp_path, *, timeout=300, signal_after=None, sig=signal.SIGINT, env=None):
+# The child's peak RSS is read by a small launcher: a process forked from pytest itself would
+# inherit pytest's RSS as its starting high-water mark (Linux keeps it across exec).
+LAUNCHER = """
+import os, signal, sys
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.executable, [sys.executable, "-m", "sphsw_ti.cli", *sys.argv[2:]])
+for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+    signal.signal(s, lambda num, frame: os.kill(pid, num))
+_, status, usage = os.wait4(pid, 0)
+with open(sys.argv[1], "w") as f:
+    f.write(str(usage.ru_maxrss))
+code = os.waitstatus_to_exitcode(status)
+sys.exit(code if code >= 0 else 128 - code)
+"""
+
+
+def measured(args, tmp_path, *, timeout=300, signal_when=None, sig=signal.SIGINT, env=None):
     """Run ``sphsw args`` in ``tmp_path``: ``(returncode, stdout, stderr, peak RSS in MB,
-    wall seconds)``; ``signal_after``: send ``sig`` after that many seconds."""
-    out, err = tmp_path / ".stdout", tmp_path / ".stderr"
+    wall seconds)``; ``signal_when``: send ``sig`` once this predicate of the folder holds."""
+    out, err, rss = tmp_path / ".stdout", tmp_path / ".stderr", tmp_path / ".rss"
     with open(out, "w") as fo, open(err, "w") as fe:
         start = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "sphsw_ti.cli", *args], stdout=fo,
+        proc = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(rss), *args], stdout=fo,
                                 stderr=fe, cwd=tmp_path, env=env or ENV)
         sent = False
-        while True:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                break
+        while proc.poll() is None:
             elapsed = time.perf_counter() - start
-            if signal_after is not None and not sent and elapsed > signal_after:
+            if signal_when is not None and not sent and signal_when(tmp_path):
                 proc.send_signal(sig)
                 sent = True
             if elapsed > timeout:
                 proc.kill()
                 pytest.fail(f"sphsw {' '.join(args)} ran past {timeout} s")
             time.sleep(0.02)
-        proc.returncode = os.waitstatus_to_exitcode(status)
     wall = time.perf_counter() - start
     text_out, text_err = out.read_text(), err.read_text()
-    out.unlink()
-    err.unlink()
-    return proc.returncode, text_out, text_err, usage.ru_maxrss / 1024.0, wall
+    peak_mb = int(rss.read_text()) / 1024.0
+    for path in (out, err, rss):
+        path.unlink()
+    return proc.returncode, text_out, text_err, peak_mb, wall
 
 
 def one_line(err):
@@ -112,13 +126,18 @@ def test_the_memory_estimate_bounds_a_measured_run(tmp_path):
 
 
 # ------------------------------------------------------------------ leftovers
+def frames_begun(folder):
+    """The run is past compiling: its temporary frames folder holds a frame."""
+    return any(folder.glob("o/.stoker_frames*/*.png"))
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_a_terminated_run_with_frames_leaves_nothing(tmp_path, sig):
     """SIGTERM (before: ``out/.stoker_frames.*/`` left), SIGINT and SIGHUP during a run that
     writes frames: exit 128 + signal (130 for Ctrl-C), one line, no folder, no frame."""
     rc, out, err, _, _ = measured(["run", "stoker", "--n", "20000", "--frames", "20",
                                    "--no-progress", "--out", "o"], tmp_path,
-                                  signal_after=8.0, sig=sig)
+                                  signal_when=frames_begun, sig=sig)
     assert rc == 128 + sig, err
     assert err.splitlines()[-1] in ("sphsw: interrupted", f"sphsw: terminated ({sig.name})")
     assert "Traceback" not in err and out == ""

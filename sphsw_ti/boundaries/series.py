@@ -16,6 +16,7 @@ import numpy as np
 import taichi as ti
 
 from ..discretization.lattice import SIDES
+from ..validation import is_number, real_array
 
 KEYS = ("discharge", "height")
 # table slots of the fields' series tables: side * 2 + (0 discharge, 1 height)
@@ -93,21 +94,33 @@ def check_values(where, key, values, times):
                          f"at t={float(times[i]):g}")
 
 
+MAX_TABLE_ROWS = 1_000_000      # rows of a boundary table (a CSV file or rows given)
+
+
 def read_table(path, where, key):
-    """A CSV file of ``t, value`` rows (one header line of names, then numbers)."""
+    """A CSV file of ``t, value`` rows (UTF-8, a byte-order mark allowed; one optional header
+    line of names, then numbers), at most ``MAX_TABLE_ROWS`` rows; ``ValueError`` names the
+    file and the line."""
+    out = []
     try:
-        with open(os.fspath(path), newline="") as fh:
-            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+        with open(os.fspath(path), newline="", encoding="utf-8-sig") as fh:
+            for line, row in enumerate(csv.reader(fh), start=1):
+                if not row or not any(c.strip() for c in row):
+                    continue
+                if not out and line == 1 and not _numeric(row):
+                    continue                        # the header
+                if len(row) != 2 or not _numeric(row):
+                    raise ValueError(f"{where}: {key} table {path}: line {line} must be two "
+                                     f"numbers 't, value', got {','.join(row)[:80]!r}")
+                if len(out) >= MAX_TABLE_ROWS:
+                    raise ValueError(f"{where}: {key} table {path}: more than {MAX_TABLE_ROWS} "
+                                     f"rows; a boundary table may have at most {MAX_TABLE_ROWS}")
+                out.append([float(c) for c in row])
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{where}: {key} table {path}: not UTF-8 text (byte "
+                         f"{exc.object[exc.start:exc.start + 1]!r} cannot be decoded)") from None
     except OSError as exc:
         raise ValueError(f"{where}: {key} table {path}: cannot read ({exc.strerror or exc})") from None
-    if rows and not _numeric(rows[0]):
-        rows = rows[1:]
-    out = []
-    for k, row in enumerate(rows):
-        if len(row) != 2 or not _numeric(row):
-            raise ValueError(f"{where}: {key} table {path}: row {k + 2} must be two numbers "
-                             f"'t, value', got {','.join(row)!r}")
-        out.append([float(c) for c in row])
     return out
 
 
@@ -135,14 +148,16 @@ def parse_value(side, key, value, *, base=None):
         path = os.fspath(value)
         if base is not None and not os.path.isabs(path):
             path = os.path.join(os.fspath(base), path)
+        if isinstance(value, str) and _numeric([value]) and not os.path.exists(path):
+            raise ValueError(f"{where} {key} must be a number, got the string {value!r} (a "
+                             f"string names a CSV file of (t, value) rows)")
         source = os.fspath(value)
         value = read_table(path, where, key)
     if isinstance(value, (list, tuple, np.ndarray)):
-        try:
-            table = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"{where} {key}: a table must be rows of two numbers (t, value), "
-                             f"got {value!r}") from None
+        if len(value) > MAX_TABLE_ROWS:
+            raise ValueError(f"{where} {key}: a table may have at most {MAX_TABLE_ROWS} rows, "
+                             f"got {len(value)}")
+        table = real_array(f"{where} {key}", value, "a table of rows of two numbers (t, value)")
         if table.ndim != 2 or table.shape[1] != 2 or table.shape[0] < 1:
             raise ValueError(f"{where} {key}: a table must be rows of two numbers (t, value), "
                              f"got shape {table.shape}")
@@ -155,11 +170,10 @@ def parse_value(side, key, value, *, base=None):
                              f"t={t[i]:g} then t={t[i + 1]:g} (rows {i + 1} and {i + 2})")
         check_values(f"{where} {key} table", key, v, t)
         return TimeSeries(key, t, v, source=source)
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
+    if not is_number(value):     # float(True) and float(b"1") would be 1
         raise ValueError(f"{where} {key} must be a number, a table of (t, value) rows, a CSV "
-                         f"file or a callable of t, got {value!r}") from None
+                         f"file or a callable of t, got {value!r}")
+    number = float(value)
     if not math.isfinite(number):
         raise ValueError(f"{where} {key} must be finite, got {value!r}")
     if key == "height" and number <= 0.0:

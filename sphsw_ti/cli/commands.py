@@ -29,7 +29,7 @@ def _quiet_taichi(arch="cpu"):
     if not runtime.is_initialized():
         with contextlib.redirect_stdout(io.StringIO()):
             runtime.init(arch, log_level=ti.ERROR)
-    ti.set_logging_level(ti.ERROR)
+    runtime.set_log_level(ti.ERROR)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -77,8 +77,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="sphsw", description="Well-balanced SPH–FV shallow water on Taichi.")
     parser.add_argument("--verbose", "-v", action="store_true",
                         help="show Taichi's banner and compiler warnings (quiet by default)")
+    # --verbose is taken after the command too (sphsw run stoker --verbose)
+    verbose = argparse.ArgumentParser(add_help=False)
+    verbose.add_argument("--verbose", "-v", action="store_true", default=argparse.SUPPRESS,
+                         help="show Taichi's banner and compiler warnings (quiet by default)")
+    common = [verbose]
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    run = sub.add_parser("run", help="run a case file and write <case>.npz and <case>.json")
+    run = sub.add_parser("run", parents=common,
+                         help="run a case file and write <case>.npz and <case>.json")
     run.add_argument("case", nargs="?", help="a case file, or the name of a bundled case")
     run.add_argument("--from", dest="from_json", metavar="JSON",
                      help="rerun what a results <case>.json records (its case, options, n and "
@@ -100,7 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     run.set_defaults(func=cmd_run)
 
-    view = sub.add_parser("view", help="watch a case live in a window (or render it offscreen)")
+    view = sub.add_parser("view", parents=common,
+                         help="watch a case live in a window (or render it offscreen)")
     view.add_argument("case", help="a case file, or the name of a bundled case")
     view.add_argument("--allow-code", action="store_true",
                       help="let the case name problem = \"module:function\" (runs that code)")
@@ -115,16 +122,19 @@ def build_parser() -> argparse.ArgumentParser:
                       help="no window: time FRAMES offscreen frames (stepping + rendering), print fps")
     view.set_defaults(func=cmd_view)
 
-    plot = sub.add_parser("plot", help="plot h, H and Z, u (and the error) from a <case>.npz")
+    plot = sub.add_parser("plot", parents=common,
+                         help="plot h, H and Z, u (and the error) from a <case>.npz")
     plot.add_argument("results", help="a <case>.npz written by sphsw run")
     plot.add_argument("--times", type=_nonnegative_float, nargs="+", metavar="T",
                       help="times to plot (nearest stored ones; default: up to 6 of them)")
     plot.add_argument("--out", help="output image, or a folder for <case>.png in it "
                                     "(default: the .npz path with .png)")
     plot.set_defaults(func=cmd_plot)
-    sub.add_parser("list", help="list the bundled cases").set_defaults(func=cmd_list)
+    sub.add_parser("list", parents=common,
+                         help="list the bundled cases").set_defaults(func=cmd_list)
 
-    bench = sub.add_parser("bench", help="work-precision, peer comparison, throughput, memory")
+    bench = sub.add_parser("bench", parents=common,
+                         help="work-precision, peer comparison, throughput, memory")
     bench.add_argument("--out", default="bench_out", help="output folder (default: bench_out)")
     bench.add_argument("--quick", action="store_true",
                        help="fewer sizes and variants, throughput up to n = 1e6")
@@ -145,21 +155,24 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--arch", default="cpu", help="Taichi backend: cpu (default), cuda, ...")
     bench.set_defaults(func=cmd_bench)
 
-    report = sub.add_parser("report", help="the CSVs of a sphsw bench run as markdown tables")
+    report = sub.add_parser("report", parents=common,
+                         help="the CSVs of a sphsw bench run as markdown tables")
     report.add_argument("folder", help="the --out folder of a sphsw bench run")
     report.add_argument("--out", help="write the markdown here (default: standard output)")
     report.set_defaults(func=cmd_report)
 
-    stress = sub.add_parser("stress", help="CFL sweeps, random scenes, long lake at rest, edge cases")
+    stress = sub.add_parser("stress", parents=common,
+                         help="CFL sweeps, random scenes, long lake at rest, edge cases")
     stress.add_argument("--quick", action="store_true",
                         help="60 random seeds, 2e4-step lake at rest (default: 240 seeds, 1e6 steps)")
     stress.set_defaults(func=cmd_stress)
-    _add_sweep(sub)
+    _add_sweep(sub, common)
     return parser
 
 
-def _add_sweep(sub):
-    sweep = sub.add_parser("sweep", help="run a case over many parameter values as ensembles "
+def _add_sweep(sub, common):
+    sweep = sub.add_parser("sweep", parents=common,
+                         help="run a case over many parameter values as ensembles "
                                          "(in this process or on a Dask cluster)")
     sweep.add_argument("case", help="a case file, or the name of a bundled case")
     sweep.add_argument("--allow-code", action="store_true",
@@ -322,8 +335,6 @@ def cmd_run(args) -> int:
         if not renderer:
             renderer.append(Renderer(sim, title=case.name))
         renderer[0].save(staged.path(k), [hud_lines(sim, renderer[0])])
-        if not _VERBOSE[0]:
-            _quiet_taichi()     # the renderer restores Taichi's warnings after its first draw
 
     progress = None if args.no_progress else runner.Progress(t_final, label=case.name)
     movies = []
@@ -362,10 +373,16 @@ def cmd_run(args) -> int:
     print(f"wrote {npz} and {js}" + (f" and {results.gauges_path(out, case.name)}"
                                      if "gauges" in outcome else ""))
     if frames:
-        print(f"wrote {len(frames)} frames {frames[0]} .. {Path(frames[-1]).name}")
+        print(_frames_line(frames))
     for movie in movies:
         print(f"wrote {movie}")
     return 0
+
+
+def _frames_line(frames) -> str:
+    if len(frames) == 1:
+        return f"wrote 1 frame {frames[0]}"
+    return f"wrote {len(frames)} frames {frames[0]} .. {Path(frames[-1]).name}"
 
 
 def cmd_view(args) -> int:
@@ -425,12 +442,15 @@ def _record(case, args) -> int:
 
 def cmd_plot(args) -> int:
     from ..viz.plots import plot_results
+    notes = []
     try:
-        out = plot_results(args.results, times=args.times, out=args.out)
+        out = plot_results(args.results, times=args.times, out=args.out, notes=notes)
     except ERRORS as exc:
         return _fail(_first_line(exc))
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
+    for note in notes:
+        sys.stderr.write(f"sphsw: {note}\n")
     print(f"wrote {out}")
     return 0
 

@@ -46,8 +46,10 @@ import numpy as np
 from ..boundaries.specs import parse_bc_series
 from ..discretization.lattice import UniformLattice
 from ..run.options import Options
+from ..run.scene import check_bc_magnitudes
 from ..run.simulation import Simulation
 from ..sources import specs as sources
+from ..validation import magnitude_limit
 from . import budget, problems
 from . import profiles as measured
 
@@ -232,6 +234,23 @@ def sha256(data) -> str:
     return hashlib.sha256(data if isinstance(data, bytes) else data.encode()).hexdigest()
 
 
+MAX_DATA_BYTES = 2 ** 30         # a data file a case reads (a bed, a boundary table): 1 GiB
+
+
+def file_digest(target, limit=MAX_DATA_BYTES) -> str:
+    """sha256 of a data file (a path or a package resource), read a MiB at a time; a
+    ``ValueError`` for a file over ``limit`` bytes."""
+    size = os.stat(target).st_size if isinstance(target, (str, os.PathLike)) else None
+    if size is not None and size > limit:
+        raise ValueError(f"{target}: {size / 2 ** 20:.0f} MiB; a data file may have at most "
+                         f"{limit / 2 ** 20:.0f} MiB")
+    digest = hashlib.sha256()
+    with (open(target, "rb") if isinstance(target, (str, os.PathLike)) else target.open("rb")) as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
 def load(path, *, allow_code=False, force=False) -> Case:
     """Read and validate a case file; raises ``CaseError`` naming the file and the bad key.
     ``allow_code``: the case may name ``problem = "module:function"`` (importing it runs code);
@@ -312,16 +331,20 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
         base = path.parent if hasattr(path, "parent") else bundled_root()
     base = Path(base) if isinstance(base, str) else base
     try:
-        parse_bc_series(bc, base=str(base))
+        check_bc_magnitudes(*parse_bc_series(bc, base=str(base)),
+                            magnitude_limit(options.g, options.dtype))
     except ValueError as exc:
         raise CaseError(f"{path}: {exc}") from None
     files = {}
     for side, spec in zip(("left", "right"), bc if isinstance(bc, (list, tuple)) else (bc, bc)):
         for key, value in (spec.items() if isinstance(spec, dict) else ()):
             if isinstance(value, str):
-                target = value if os.path.isabs(value) else base / value
-                files[f"bc {side} {key}"] = {"path": value, "sha256": sha256(Path(target).read_bytes()
-                                             if isinstance(target, str) else target.read_bytes())}
+                target = Path(value) if os.path.isabs(value) else base / value
+                try:
+                    files[f"bc {side} {key}"] = {"path": value, "sha256": file_digest(target)}
+                except (OSError, ValueError) as exc:
+                    why = exc if isinstance(exc, ValueError) else f"cannot read ({exc.strerror or exc})"
+                    raise CaseError(f"{path}: bc ({side}) {key}: {why}") from None
     profile = None
     if "topography" in data:
         table = data["topography"]
@@ -329,12 +352,8 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
             raise CaseError(f"{path}: [topography] must hold one key, file = \"name.csv\" or .npz")
         target = base / table["file"]
         try:
-            raw = target.read_bytes()
-            files["topography"] = {"path": table["file"], "sha256": sha256(raw)}
-            if table["file"].endswith(".npz"):
-                profile = measured.load(str(target), data=raw)
-            else:
-                profile = measured.load(str(target), text=raw.decode())
+            files["topography"] = {"path": table["file"], "sha256": file_digest(target)}
+            profile = measured.load(target)           # streamed, at most MAX_ROWS rows
         except (OSError, ValueError) as exc:
             why = exc if isinstance(exc, ValueError) else f"{target}: cannot read ({exc})"
             raise CaseError(f"{path}: [topography] {why}") from None
@@ -394,10 +413,11 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
 def _check_sources(path, case, setup, x):
     """The friction, rain and infiltration of a case, parsed as the solver will (``sources``)."""
     terms = case.source_terms(setup)
+    limit = magnitude_limit(case.options.g, case.options.dtype)
     try:
-        sources.parse_friction(terms["friction"], x)
-        sources.parse_rain(terms["rain"], x)
-        sources.parse_infiltration(terms["infiltration"])
+        sources.parse_friction(terms["friction"], x, limit)
+        sources.parse_rain(terms["rain"], x, limit)
+        sources.parse_infiltration(terms["infiltration"], limit)
     except ValueError as exc:
         raise CaseError(f"{path}: {exc}") from None
 

@@ -57,7 +57,17 @@ def error_norms(h, h_exact):
     ``Linf = max |h - h_exact|``."""
     e = np.abs(np.asarray(h) - np.asarray(h_exact))
     e = e[np.isfinite(np.asarray(h_exact, dtype=float))]  # NaN: where an exact solution does not apply
+    if e.size == 0:
+        return {"L1": math.nan, "Linf": math.nan}
     return {"L1": float(e.mean()), "Linf": float(e.max())}
+
+
+def exact_depth(exact, x, t):
+    """``h`` of an exact solution ``exact(x, t)``; numpy's overflow warnings muted (a
+    similarity solution evaluates ``((x - x0)/t)^2`` on branches ``np.where`` then drops, which
+    overflows at tiny ``t``; non-finite values count as "does not apply")."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return np.asarray(exact(x, t)[0], dtype=np.float64)
 
 
 def frame_times(t_final: float, count: int) -> list:
@@ -113,8 +123,9 @@ class Progress:
     """Progress of a run on ``stream`` (default stderr): on a terminal one line rewritten in
     place (``\\r``) every ``interval`` s once the run has lasted ``delay`` s (default 1 s);
     otherwise plain lines (no ``\\r``, no escape codes) every ``plain_interval`` s after
-    ``delay`` (default 5 s). Each shows the simulated
-    time, the fraction done, steps and an estimate of the time left."""
+    ``delay`` (default 5 s). Each shows the simulated time, the fraction done, steps and an
+    estimate of the time left from the run's pace since the first report (the first round of
+    steps compiles the kernels: counted in the elapsed time, not in the pace)."""
 
     def __init__(self, t_final, *, label="", stream=None, tty=None, delay=None, interval=0.5,
                  plain_interval=10.0):
@@ -126,16 +137,26 @@ class Progress:
         self.start = time.perf_counter()
         self.last = None
         self.shown = False
+        self.mark = None            # (wall time, t) of the first report: where the pace starts
+
+    def left(self, t, now) -> float:
+        """Seconds left at the pace since the first report (inf before there is one)."""
+        if self.mark is None or t <= self.mark[1] or now <= self.mark[0]:
+            return math.inf
+        pace = (now - self.mark[0]) / (t - self.mark[1])
+        return pace * max(self.t_final - t, 0.0)
 
     def text(self, t, steps, elapsed):
         frac = t / self.t_final if self.t_final > 0 else 1.0
-        left = elapsed * (1.0 - frac) / frac if frac > 0 else math.inf
+        left = self.left(t, self.start + elapsed)
         eta = f"about {_duration(left)} left" if math.isfinite(left) else "time left unknown"
         return (f"{self.label}{': ' if self.label else ''}t={t:.4g}/{self.t_final:.4g} "
                 f"({100.0 * frac:.0f}%) steps={steps} elapsed {_duration(elapsed)}, {eta}")
 
     def update(self, t, steps):
         now = time.perf_counter()
+        if self.mark is None:
+            self.mark = (now, t)
         elapsed = now - self.start
         if elapsed < self.delay or (self.last is not None and now - self.last < self.interval):
             return
@@ -283,7 +304,7 @@ def run_case(case: Case, *, n=None, t_end=None, on_output=None, frames=None, on_
         st = sim.state()
         snapshots.append(st)
         if exact_applies:
-            h_ex, _ = setup.exact(st["x"], st["t"])
+            h_ex = exact_depth(setup.exact, st["x"], st["t"])
             errors.append({"t": st["t"], **error_norms(st["h"], h_ex)})
         if on_output is not None:
             on_output(sim, st)

@@ -12,7 +12,7 @@ import csv
 
 import numpy as np
 
-from ..validation import finite_number
+from ..validation import finite_number, real_array
 
 MAX_STOPS = 10_000_000        # callback times one run may land on
 
@@ -76,7 +76,7 @@ class Gauges:
     ``t_end`` (``sim.run(t, callbacks=[Gauges(sim, x, every=60)])``), or pass ``g.record``."""
 
     def __init__(self, sim, x, *, every=None, at=None):
-        x = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        x = np.atleast_1d(real_array("gauges x", x, "a list of positions (numbers)"))
         a, b = sim.domain
         if x.ndim != 1 or x.size == 0 or not np.all(np.isfinite(x)):
             raise ValueError(f"gauges x must be a non-empty list of finite positions, got {x!r}")

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields
 
 from ..discretization.kernels import SmoothingKernel
 from ..runtime.backend import ARCHS
-from ..validation import choice, finite_number, integer
+from ..validation import choice, finite_number, integer, magnitude_limit
 
 # The vocabularies of the named choices (tests/test_architecture.py checks each against its
 # implementation's registry).
@@ -180,7 +180,9 @@ class Options:
         choice("assembly", self.assembly, ("auto",) + ASSEMBLIES)
         choice("arch", self.arch, ARCHS)
         choice("dtype", self.dtype, DTYPES)
-        put("g", finite_number("g", self.g, low=0.0))
+        # beyond (max float / 1e6)^(1/3) no depth of 1 stays under validation.magnitude_limit
+        g_max = float(f"{magnitude_limit(1.0, self.dtype):.3g}")
+        put("g", finite_number("g", self.g, low=0.0, high=g_max))
 
     def integrator_for(self, starts_wet: bool) -> str:
         """The integrator that runs: ``integrator``, or for ``"auto"`` MUSCL–Hancock at order 2

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..boundaries import ghosts
 from ..boundaries.specs import parse_bc_series, tabled
-from ..discretization.lattice import UniformLattice
+from ..discretization.lattice import SIDES, UniformLattice
 from ..scheme.base import depth_thresholds
 from ..sources import specs as source_specs
 from ..validation import magnitude_limit, profile
@@ -49,6 +49,18 @@ def merge_options(options, option_values: dict) -> Options:
     return options
 
 
+def check_bc_magnitudes(bc, series, limit):
+    """Each end's discharge and height (constants and table values) within ``+-limit`` (the
+    pair fluxes overflow beyond); a ``ValueError`` names the side and key."""
+    for side, spec in zip(SIDES, bc):
+        for key, value in (("discharge", spec.q), ("height", spec.h)):
+            s = series.get((side, key))
+            peak = s.peak() if s is not None else abs(value)
+            if peak is not None and peak > limit:
+                raise ValueError(f"bc ({side}) {key} must be within +-{limit:.3g} (the fluxes "
+                                 f"overflow beyond), got {peak:.3g}")
+
+
 @dataclass(frozen=True)
 class Sources:
     """A scene's friction, rain and infiltration, parsed: the compile-time ``spec`` (None
@@ -59,10 +71,12 @@ class Sources:
     infiltration: object         # a rate, or None
 
     @classmethod
-    def parse(cls, x, g, *, friction=None, rain=None, infiltration=None) -> "Sources":
-        law, coef = source_specs.parse_friction(friction, x)
-        rain_table = source_specs.parse_rain(rain, x)
-        infiltration = source_specs.parse_infiltration(infiltration)
+    def parse(cls, x, g, *, friction=None, rain=None, infiltration=None,
+              limit=None) -> "Sources":
+        """``limit``: the largest coefficient or rate (``validation.magnitude_limit``)."""
+        law, coef = source_specs.parse_friction(friction, x, limit)
+        rain_table = source_specs.parse_rain(rain, x, limit)
+        infiltration = source_specs.parse_infiltration(infiltration, limit)
         spec = source_specs.SourceSpec(friction=law, rain=rain_table is not None,
                                        rain_steps=1 if rain_table is None else len(rain_table[0]),
                                        infiltration=infiltration is not None)
@@ -94,13 +108,14 @@ class Scene:
         (left, right), series = parse_bc_series(bc, base=bc_base)
         x = lattice.x
         limit = magnitude_limit(options.g, options.dtype)
+        check_bc_magnitudes((left, right), series, limit)
         Z = profile("topography", topography, x, limit=limit)
         if Z.max() - Z.min() > limit:
             raise ValueError(f"topography must span at most {limit:g}, got {Z.max() - Z.min():.3g}")
         h = profile("h0", h0, x, nonnegative=True, limit=limit)
         hu = profile("hu0", hu0, x, limit=limit)
         sources = Sources.parse(x, options.g, friction=friction, rain=rain,
-                                infiltration=infiltration)
+                                infiltration=infiltration, limit=limit)
         if source is not None and not callable(source):
             raise ValueError(f"source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got {source!r}")
         return cls(lattice, options, Z, h, hu, (left, right), series, sources, source)

@@ -8,6 +8,9 @@ backend: asking for another one is an error that names both.
 """
 from __future__ import annotations
 
+import os
+import time
+
 import taichi as ti
 
 from . import shims
@@ -15,6 +18,48 @@ from . import shims
 ARCHS = ("cpu", "cuda", "vulkan", "auto")
 CPU_BACKENDS = ("x64", "arm64")
 GPU_BACKENDS = ("cuda", "vulkan", "metal", "opengl", "gles", "amdgpu", "dx11", "dx12")
+_LOG_LEVEL = [ti.WARN]      # the level set through ``init``/``set_log_level``
+
+
+def set_log_level(level):
+    """Taichi's log level, remembered so that code that mutes Taichi for a moment
+    (``viz.render``) restores this one, not its own default."""
+    _LOG_LEVEL[0] = level
+    ti.set_logging_level(level)
+
+
+def log_level():
+    return _LOG_LEVEL[0]
+
+
+STALE_LOCK_S = 60.0          # a cache lock older than this was left by a killed process
+
+
+def offline_cache_path(options=None) -> str:
+    """Where Taichi keeps its offline cache: ``offline_cache_file_path`` if given, else
+    ``TI_OFFLINE_CACHE_FILE_PATH``, else Taichi's default ``~/.cache/taichi/ticache``."""
+    given = (options or {}).get("offline_cache_file_path") or os.environ.get(
+        "TI_OFFLINE_CACHE_FILE_PATH")
+    return os.path.abspath(os.path.expanduser(given or os.path.join("~", ".cache", "taichi",
+                                                                      "ticache")))
+
+
+def clear_stale_cache_lock(path=None, max_age=STALE_LOCK_S) -> bool:
+    """Remove the offline cache's ``ticache.lock`` when it is older than ``max_age`` seconds.
+
+    Taichi 1.7 locks its cache by creating that file (``O_EXCL``), tries 5 times 50 ms apart,
+    and otherwise skips the cache with "Lock .../ticache.lock failed. Please run 'ti cache
+    clean'". Loading or saving the cache's index holds the lock for well under a second, so
+    an old lock file is one a killed process left, and would make every later process skip
+    the cache (and say so); returns whether one was removed."""
+    lock = os.path.join(path or offline_cache_path(), "ticache.lock")
+    try:
+        if time.time() - os.stat(lock).st_mtime > max_age:
+            os.unlink(lock)
+            return True
+    except OSError:
+        pass
+    return False
 
 
 def is_initialized() -> bool:
@@ -58,6 +103,8 @@ def init(arch: str = "cpu", **options) -> str:
     options.setdefault("fast_math", False)
     options.setdefault("advanced_optimization", False)
     options.setdefault("log_level", ti.WARN)
+    _LOG_LEVEL[0] = options["log_level"]
+    clear_stale_cache_lock(offline_cache_path(options))
     wanted = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan, "auto": ti.cuda}[arch]
     ti.init(arch=wanted, **options)
     backend = current_arch()

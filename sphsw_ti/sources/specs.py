@@ -71,13 +71,16 @@ def _bad_number(v) -> bool:
     return isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer))
 
 
-def profile(name, value, x):
-    """A number, callable of ``x`` or array of length ``n`` as a finite, >= 0 float64 array."""
-    return validation.profile(name, value, x, nonnegative=True)
+def profile(name, value, x, limit=None):
+    """A number, callable of ``x`` or array of length ``n`` as a finite, >= 0 float64 array
+    (within ``limit``: ``validation.magnitude_limit``)."""
+    return validation.profile(name, value, x, nonnegative=True, limit=limit)
 
 
-def parse_friction(friction, x):
-    """``None`` or ``{law: coefficient}`` -> ``(law, coefficient array)`` or ``(None, None)``."""
+def parse_friction(friction, x, limit=None):
+    """``None`` or ``{law: coefficient}`` -> ``(law, coefficient array)`` or ``(None, None)``.
+    ``limit`` bounds the coefficient (and ``1/C`` for Chezy), so that ``friction_factor``
+    (``g n^2``, ``g / C^2``) stays finite."""
     if friction is None:
         return None, None
     if not isinstance(friction, dict) or len(friction) != 1:
@@ -86,10 +89,13 @@ def parse_friction(friction, x):
     (law, value), = friction.items()
     if law not in LAWS:
         raise ValueError(f"friction law must be one of {sorted(LAWS)}, got unknown law {law!r}")
-    coef = profile(f"friction {law} coefficient {LAWS[law][1]}", value, x)
+    coef = profile(f"friction {law} coefficient {LAWS[law][1]}", value, x, limit)
     if law == "chezy" and np.any(coef <= 0.0):
         raise ValueError(f"friction chezy coefficient C must be > 0 everywhere "
                          f"(min {coef.min():.3g}); friction falls as C grows")
+    if law == "chezy" and limit is not None and np.any(coef < 1.0 / limit):
+        raise ValueError(f"friction chezy coefficient C must be >= {1.0 / limit:.3g} everywhere "
+                         f"(g / C^2 overflows below), got {coef.min():.3g}")
     return law, coef
 
 
@@ -104,8 +110,9 @@ def friction_factor(law, coef, g):
     return coef.copy()
 
 
-def parse_rain(rain, x):
-    """``None``, a profile, or a table in time -> ``(times (m,), rates (m, n))`` or ``None``."""
+def parse_rain(rain, x, limit=None):
+    """``None``, a profile, or a table in time -> ``(times (m,), rates (m, n))`` or ``None``;
+    rates within ``limit``."""
     if rain is None:
         return None
     if isinstance(rain, dict):
@@ -130,20 +137,24 @@ def parse_rain(rain, x):
             for t in times:
                 f = ((lambda xx, t=t: rates(xx, t)) if n_params >= 2
                      else (lambda xx, t=t: np.full_like(xx, rates(t))))
-                rows.append(profile(f"rain rate at t={t:g}", f, x))
+                rows.append(profile(f"rain rate at t={t:g}", f, x, limit))
         else:
             if not isinstance(rates, (list, tuple)) or len(rates) != len(times):
                 raise ValueError(f"rain rates must be a list as long as times ({len(times)}) "
                                  f"or a callable of (x, t), got {rates!r}")
-            rows = [profile(f"rain rate at t={t:g}", r, x) for t, r in zip(times, rates)]
+            rows = [profile(f"rain rate at t={t:g}", r, x, limit) for t, r in zip(times, rates)]
         return times, np.stack(rows)
-    return np.array([-math.inf]), profile("rain", rain, x)[None, :]
+    return np.array([-math.inf]), profile("rain", rain, x, limit)[None, :]
 
 
-def parse_infiltration(infiltration):
+def parse_infiltration(infiltration, limit=None):
+    """``None`` or a rate (m/s), finite, >= 0 and at most ``limit``."""
     if infiltration is None:
         return None
     if _bad_number(infiltration) or not math.isfinite(infiltration) or infiltration < 0.0:
         raise ValueError(f"infiltration must be a finite number >= 0 (a rate, m/s), "
+                         f"got {infiltration!r}")
+    if limit is not None and infiltration > limit:
+        raise ValueError(f"infiltration must be <= {limit:.3g} (the fluxes overflow beyond), "
                          f"got {infiltration!r}")
     return float(infiltration)

@@ -24,13 +24,17 @@ runs, so bad input leaves no partial table.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import inspect
+import io
 import dataclasses
 import itertools
 import math
 import os
 import re
+import socket
+import struct
 import time
 import uuid
 from dataclasses import dataclass
@@ -351,6 +355,7 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
     ens = Ensemble([member_spec(c) for c in cs], domain=first.domain, n=first.n,
                    options=first.options, bc_base=first.base, capacity=capacity)
     setups = [c.setup() for c in cs]
+    exact = [s.exact if c.exact_status(s)[0] else None for c, s in zip(cs, setups)]
     x = ens.x
     gauge_x = None if not first.gauges else np.asarray(first.gauges["x"], dtype=np.float64)
     h_out, hu_out, err, g_rows = [], [], [], []
@@ -376,11 +381,12 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
         h_out.append(st["h"])
         hu_out.append(st["hu"])
         row = []
-        for k, s in enumerate(setups):
-            if s.exact is None:
+        for k, solution in enumerate(exact):
+            if solution is None:      # none, or not this member's (Case.exact_status)
                 row.append((math.nan, math.nan))
             else:
-                e = runner.error_norms(st["h"][k], s.exact(x, float(st["t"][k]))[0])
+                e = runner.error_norms(st["h"][k],
+                                       runner.exact_depth(solution, x, float(st["t"][k])))
                 row.append((e["L1"], e["Linf"]))
         err.append(row)
     wall = time.perf_counter() - start
@@ -407,10 +413,28 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
     return out
 
 
+def worker_taichi(arch="cpu"):
+    """Taichi on a Dask worker, once: quiet (no "[Taichi] Starting on" banner on the worker's
+    stdout, errors only) and with an offline cache of its own per worker name beside Taichi's
+    (``backend.offline_cache_path``), so that workers compiling at the same time do not
+    contend for one cache's lock (Taichi's "Lock .../ticache.lock failed") and a worker slot
+    finds its kernels again in the next sweep."""
+    from distributed import get_worker
+    from ..runtime import backend
+    if backend.is_initialized():
+        return
+    import taichi as ti
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", str(get_worker().name))
+    cache = os.path.join(os.path.dirname(backend.offline_cache_path()), f"sphsw-worker-{name}")
+    with contextlib.redirect_stdout(io.StringIO()):
+        backend.init(arch, log_level=ti.ERROR, offline_cache_file_path=cache)
+
+
 def dask_batch(member_cases, indices, capacity, queue, batch, progress=None):
     """The Dask task of one batch: note its start in the sweep's ``distributed.Queue`` (a
     batch started twice was rerun after its worker died), run it, say where it ran."""
     from distributed import Queue, get_worker
+    worker_taichi(member_cases[indices[0]].options.arch)
     Queue(queue).put(batch)
     out = run_batch(member_cases, indices, capacity, progress)
     out["worker"] = get_worker().address
@@ -427,24 +451,80 @@ class SweepProgress(runner.Progress):
 
     def text(self, done, _steps, elapsed):
         frac = done / self.t_final
-        left = f"about {elapsed * (1 - frac) / frac:.0f}s left" if frac > 0 else "time left unknown"
+        seconds = self.left(done, self.start + elapsed)
+        left = f"about {seconds:.0f}s left" if math.isfinite(seconds) else "time left unknown"
         return (f"sweep: {done:.0f}/{self.t_final:.0f} members ({100 * frac:.0f}%), elapsed "
                 f"{elapsed:.0f}s, {left}")
 
 
+MAX_HANDSHAKE = 1 << 20      # bytes: a Dask scheduler's first message is a few hundred
+
+
+def _recv(sock, count, deadline):
+    data = b""
+    while len(data) < count:
+        sock.settimeout(max(deadline - time.monotonic(), 0.001))
+        chunk = sock.recv(count - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return data
+
+
+def probe_scheduler(address, timeout=10.0):
+    """Check that ``tcp://host:port`` answers as a Dask scheduler before Dask is let at it:
+    a scheduler speaks first, an 8-byte little-endian length and a message of that many bytes
+    (``distributed.comm.tcp``). Dask itself reads any 8 bytes as a length (an HTTP server's
+    "HTTP/1.1" asks for exabytes) and waits without end on a server that stays silent.
+    ``StudyError`` says what answered; other schemes (``tls://``...) are not probed."""
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme != "tcp":
+        return
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]") or "127.0.0.1"
+    if not port.isdigit():
+        raise StudyError(f"--scheduler {address!r} must be tcp://HOST:PORT")
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout) as sock:
+            head = _recv(sock, 8, deadline)
+            if len(head) < 8:
+                raise StudyError(f"the server at {address!r} is not a Dask scheduler: it "
+                                 + ("closed the connection" if len(head) == 0 or not head else
+                                    f"sent {len(head)} bytes and closed")
+                                 + " without a handshake")
+            (length,) = struct.unpack("<Q", head)
+            if not 0 < length <= MAX_HANDSHAKE:
+                raise StudyError(f"the server at {address!r} is not a Dask scheduler: it "
+                                 f"answered {head[:8]!r}..., not a Dask handshake")
+            if len(_recv(sock, length, deadline)) < length:
+                raise StudyError(f"the server at {address!r} is not a Dask scheduler: its "
+                                 f"handshake stopped short")
+    except socket.timeout:
+        raise StudyError(f"the server at {address!r} is not a Dask scheduler: it sent no "
+                         f"handshake within {timeout:g} s") from None
+    except OSError as exc:
+        raise StudyError(f"cannot reach the Dask scheduler at {address!r}: "
+                         f"{exc.strerror or exc}") from None
+
+
 def connect(workers=None, scheduler=None, timeout=10.0):
-    """A ``dask.distributed.Client``: to ``scheduler`` (an address), else a ``LocalCluster``
-    of ``workers`` processes (one thread each). ``StudyError`` if Dask is missing or the
-    scheduler cannot be reached."""
+    """A ``dask.distributed.Client``: to ``scheduler`` (an address, ``probe_scheduler`` first),
+    else a ``LocalCluster`` of ``workers`` processes (one thread each). ``StudyError`` if Dask
+    is missing or the scheduler cannot be reached or is none."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         raise StudyError("--workers/--scheduler need Dask: pip install 'sphsw_ti[cluster]'") from None
     if scheduler is not None:
+        probe_scheduler(scheduler, timeout)
         try:
             return Client(scheduler, timeout=timeout)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise StudyError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+        except (OSError, TimeoutError, ValueError, MemoryError) as exc:
+            why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise StudyError(f"cannot reach the Dask scheduler at {scheduler!r}: {why}") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            dashboard_address=None)
     return Client(cluster)

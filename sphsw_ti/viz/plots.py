@@ -36,9 +36,21 @@ def load_results(path) -> dict:
         raise ValueError(f"{path}: not a results .npz ({why})") from None
     if not isinstance(out, dict):
         raise ValueError(f"{path}: not a results .npz (a single array)")
+    if any(k.startswith("param_") for k in out):
+        m = out["h"].shape[0] if "h" in out and out["h"].ndim else "?"
+        raise ValueError(f"{path}: is a sphsw sweep file (the states of {m} members), not the "
+                         f"results of one run; sphsw plot draws a <case>.npz of sphsw run")
     missing = [k for k in ("x", "Z", "times", "h", "hu") if k not in out]
     if missing:
         raise ValueError(f"{path}: not a results .npz (missing {', '.join(missing)})")
+    n, k = out["x"].shape[-1] if out["x"].ndim == 1 else -1, out["times"].size
+    shapes = {"x": (n,), "Z": (n,), "times": (k,), "h": (k, n), "hu": (k, n)}
+    for key, shape in shapes.items():
+        if out[key].shape != shape or out[key].dtype.kind not in "iuf":
+            raise ValueError(f"{path}: not a results .npz ({key} has shape {out[key].shape} "
+                             f"and type {out[key].dtype}; expected numbers of shape {shape})")
+    if k == 0:
+        raise ValueError(f"{path}: not a results .npz (no output time)")
     out["name"] = str(out.get("case", path.stem))
     out["case_path"] = str(out.get("case_path", ""))
     return out
@@ -46,7 +58,11 @@ def load_results(path) -> dict:
 
 def exact_solution(results):
     """``(x, t) -> (h, hu)`` of the case behind ``results`` (its stored path, else the bundled case
-    of that name), or None where there is none."""
+    of that name), or None where there is none or it is not this case's: the file's
+    ``exact_applies`` (``Case.exact_status`` when the run wrote it), else the case's own
+    status now."""
+    if "exact_applies" in results and not bool(results["exact_applies"]):
+        return None
     candidates = [Path(results["case_path"])] if results["case_path"] else []
     try:
         candidates.append(cases.find(results["name"]))
@@ -55,19 +71,35 @@ def exact_solution(results):
     for candidate in candidates:
         if candidate.is_file():
             try:
-                return cases.load(candidate).setup().exact
+                case = cases.load(candidate)
+                setup = case.setup()
+                return setup.exact if case.exact_status(setup)[0] else None
             except (cases.CaseError, ValueError):
                 return None
     return None
 
 
-def pick_times(stored, wanted=None, limit=6):
-    """Indices of the stored times nearest to ``wanted`` (default: up to ``limit`` spread out)."""
+def pick_times(stored, wanted=None, limit=6, notes=None):
+    """Indices of the stored times nearest to ``wanted`` (default: up to ``limit`` spread out).
+    A wanted time outside the stored range is a ``ValueError`` naming the range; one that is
+    not stored appends to ``notes`` the stored time it maps to."""
     stored = np.asarray(stored)
     if wanted is None:
         k = len(stored)
         return list(range(k)) if k <= limit else sorted({round(i) for i in np.linspace(0, k - 1, limit)})
-    return sorted({int(np.argmin(np.abs(stored - t))) for t in wanted})
+    lo, hi = float(stored.min()), float(stored.max())
+    slack = 1e-9 * max(abs(lo), abs(hi), 1.0)
+    out = set()
+    for t in wanted:
+        if not lo - slack <= t <= hi + slack:
+            raise ValueError(f"--times {t:g} is outside the stored times [{lo:g}, {hi:g}] "
+                             f"(stored: {', '.join(f'{v:g}' for v in stored[:12])}"
+                             f"{', ...' if stored.size > 12 else ''})")
+        k = int(np.argmin(np.abs(stored - t)))
+        if notes is not None and abs(float(stored[k]) - t) > slack:
+            notes.append(f"--times {t:g} plotted as the stored t = {float(stored[k]):g}")
+        out.add(k)
+    return sorted(out)
 
 
 def velocity(h, hu):
@@ -103,15 +135,15 @@ def output_path(results_path, name, out=None) -> Path:
     return target
 
 
-def plot_results(path, *, times=None, out=None):
+def plot_results(path, *, times=None, out=None, notes=None):
     """Draw the result plots of ``path`` into ``out`` (see ``output_path``); returns the path
-    written."""
+    written. ``notes``: a list the stored time each wanted time maps to is appended to."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     res = load_results(path)
     out = output_path(path, res["name"], out)
     x, Z, stored = res["x"], res["Z"], res["times"]
-    idx = pick_times(stored, times)
+    idx = pick_times(stored, times, notes=notes)
     exact = exact_solution(res)
     rows = 4 if exact is not None else 3
     gauged = "gauge_t" in res and len(res["gauge_t"]) > 0
@@ -132,7 +164,8 @@ def plot_results(path, *, times=None, out=None):
         ax_h.plot(x, h, color=c, lw=1.2)
         ax_u.plot(x, velocity(h, hu), color=c, lw=1.2)
         if exact is not None:
-            h_ex, hu_ex = (np.asarray(a, dtype=float) for a in exact(x, t))
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                h_ex, hu_ex = (np.asarray(a, dtype=float) for a in exact(x, t))
             ax_H.plot(x, np.where(h_ex > 0, h_ex + Z, np.nan), "k--", lw=0.8)
             ax_h.plot(x, h_ex, "k--", lw=0.8)
             ax_u.plot(x, velocity(h_ex, hu_ex), "k--", lw=0.8)
@@ -161,7 +194,10 @@ def plot_results(path, *, times=None, out=None):
         ax_gq.sharex(ax_gH)
         axes += [ax_gH, ax_gq]
     ax_H.legend(fontsize=7, loc="best")
-    ax_H.set_title(res["name"], fontsize=10)
+    title = res["name"]
+    if exact is None and "exact_why" in res and not bool(res.get("exact_applies", True)):
+        title += f" (no exact solution: {res['exact_why']})"
+    ax_H.set_title(title, fontsize=10)
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.savefig(out)

@@ -13,14 +13,18 @@ polygons from ``to_numpy()`` copies. Image arrays are ``(height, width, 3)`` uin
 """
 
 import atexit
+import contextlib
 import math
 import os
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import taichi as ti
+
+from ..runtime import backend
 
 BACKGROUND = (1.0, 1.0, 1.0)
 GROUND = (0.55, 0.42, 0.28)
@@ -149,6 +153,11 @@ class _Panel:
         for yv in ticks(by0 + zd, by1 + zd)[1]:
             cy = float(self.to_canvas(bx0, yv - zd)[1])
             pts += _stroke_text(_tick_text(yv), ax0 - 0.006, cy - 0.5 * size, size, res, align=1.0)
+        # the axis names, as the matplotlib frames have them: x under the x values, the
+        # elevation above the top left corner of the plot
+        pts += _stroke_text(X_LABEL, 0.5 * (ax0 + ax1), ay0 - 0.024 - 2.0 * size, size, res,
+                            align=0.5)
+        pts += _stroke_text(Y_LABEL, ax0, ay1 + 0.01, size, res, align=0.0)
         return np.array(pts, dtype=np.float32).reshape(-1, 2)
 
     def scale_text(self):
@@ -158,17 +167,27 @@ class _Panel:
                 f"y {by0 + zd:.3g}..{by1 + zd:.3g} (ticks {ticks(by0 + zd, by1 + zd)[0]:g})")
 
 
-# Tick values in GGUI frames (its canvas draws no text): seven-segment stroke digits.
+# Tick values and axis names in GGUI frames (its canvas draws no text): seven-segment strokes.
 LABEL_PX = 9.0                     # digit height in pixels
 LEGEND = "blue: water (h > 0), brown: ground Z; x and elevation H = h + Z in m"
+X_LABEL, Y_LABEL = "x [m]", "elevation [m]"      # the matplotlib frames' axis labels
 _SEGMENTS = {                      # segment endpoints in a 1 x 2 cell, y up
     "a": ((0, 2), (1, 2)), "b": ((1, 2), (1, 1)), "c": ((1, 1), (1, 0)), "d": ((0, 0), (1, 0)),
     "e": ((0, 0), (0, 1)), "f": ((0, 1), (0, 2)), "g": ((0, 1), (1, 1)),
     "p": ((0.4, 0), (0.6, 0)), "v": ((0.5, 0.6), (0.5, 1.4)),
+    "x": ((0, 0), (1, 1)), "y": ((0, 1), (1, 0)),                      # a lower-case x
+    "m": ((0.5, 1), (0.5, 0)),                                         # m's middle stem
+    "w": ((0, 1), (0.5, 0)), "z": ((0.5, 0), (1, 1)),                  # a v
+    "[": ((0.5, 2), (0.1, 2)), "|": ((0.1, 2), (0.1, -0.3)), "_": ((0.1, -0.3), (0.5, -0.3)),
+    "]": ((0.1, 2), (0.5, 2)), "!": ((0.5, 2), (0.5, -0.3)), "=": ((0.5, -0.3), (0.1, -0.3)),
+    "i": ((0.2, 0), (0.2, 1)), "l": ((0.2, 0), (0.2, 2)),
 }
 _GLYPHS = {"0": "abcdef", "1": "bc", "2": "abged", "3": "abgcd", "4": "fgbc", "5": "afgcd",
            "6": "afgedc", "7": "abc", "8": "abcdefg", "9": "abcdfg", "-": "g", ".": "p",
-           "e": "afged", "+": "gv"}
+           "e": "abdefg", "+": "gv",
+           # the axis names' letters
+           "x": "xy", "m": "egcm", "[": "[|_", "]": "]!=", "l": "l", "v": "wz", "a": "abcdeg",
+           "t": "fged", "i": "i", "o": "cdeg", "n": "ceg", " ": ""}
 
 
 def _tick_text(v):
@@ -181,7 +200,7 @@ def _stroke_text(text, x, y, height, res, *, align=0.0):
     its bottom at ``y``; ``align`` 0 puts ``x`` at the left end, 0.5 centre, 1 the right end."""
     unit = 0.5 * height                                    # half the height, canvas y fraction
     ux = unit * res[1] / res[0]                            # the same length along x
-    widths = [0.4 if c == "." else 1.0 for c in text]
+    widths = [0.4 if c in ".il" else 0.6 if c in "[]" else 1.0 for c in text]
     advance = [w + 0.45 for w in widths]
     x0 = x - align * (sum(advance) - 0.45) * ux
     pts = []
@@ -205,7 +224,7 @@ def _quiet_compile(fn, *args, **kwargs):
     finally:
         _QUIET[0] -= 1
         if not _QUIET[0]:
-            ti.set_logging_level(ti.WARN)
+            ti.set_logging_level(backend.log_level())
 
 
 @ti.data_oriented
@@ -300,6 +319,7 @@ class Renderer:
         self._geometry = None
         self._figure = None
         self.gui_hook = None   # live viewer: a callable(gui) drawing controls in the first HUD
+        self._laid_out = False  # whether this GGUI window has drawn a frame already
 
     # ---------------------------------------------------------------- GGUI
     def _ggui(self):
@@ -404,9 +424,19 @@ class Renderer:
         else:
             self._draw_mpl(huds)
 
+    def _lay_out(self, huds):
+        """ImGui sizes its windows on their first frame and shows them from the next one: a
+        new GGUI window's first frame is drawn and thrown away, so that the first saved frame
+        has its HUD (title, time, steps, legend) as every later one does."""
+        if self.backend == "ggui" and not self._laid_out:
+            self.draw(huds)
+            self.window.get_image_buffer_as_numpy()
+            self._laid_out = True
+
     def save(self, path, huds=None):
         """Draw and write a PNG (this ends a GGUI frame)."""
         path = os.fspath(path)
+        self._lay_out(huds)
         self.draw(huds)
         if self.backend == "ggui":
             self.window.save_image(path)
@@ -428,6 +458,7 @@ class Renderer:
 
     def image(self, huds=None) -> np.ndarray:
         """Draw and return the frame as a ``(height, width, 3)`` uint8 array, top row first."""
+        self._lay_out(huds)
         self.draw(huds)
         if self.backend == "ggui":
             buf = self.window.get_image_buffer_as_numpy()        # (width, height, 4), bottom first
@@ -453,6 +484,7 @@ class Renderer:
         if self.window is not None:
             self.window.destroy()
             self.window = None
+            self._laid_out = False
             self._ini.__exit__(None, None, None)
             if _GGUI_STATE.get("owner") is self:
                 _GGUI_STATE["owner"] = None
@@ -490,15 +522,45 @@ def _close_owner():
 atexit.register(_close_owner)
 
 
-def ggui_available() -> bool:
-    """Whether a GGUI window can be created (Vulkan present); probed once per process."""
-    if "ok" not in _GGUI_STATE:
+@contextlib.contextmanager
+def _captured_stderr():
+    """The process's C-level stderr (file descriptor 2) into a temporary file while the block
+    runs; yields a list that gets its text. Taichi's Vulkan layer prints "RHI Error: Can not
+    create Vulkan instance" there, past Python's ``sys.stderr``, before raising."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):         # no fd 2 to redirect
+        yield []
+        return
+    text = []
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
         try:
-            with _NoImguiIni():
-                _quiet_compile(ti.ui.Window, "probe", (8, 8), show_window=False).destroy()
-            _GGUI_STATE["ok"] = True
-        except Exception as exc:  # GGUINotAvailableException, RuntimeError("Vulkan must be ...")
-            _GGUI_STATE["ok"], _GGUI_STATE["why"] = False, str(exc).splitlines()[0]
+            yield text
+        finally:
+            with contextlib.suppress(OSError, ValueError):
+                sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text.append(tmp.read().decode(errors="replace"))
+
+
+def ggui_available() -> bool:
+    """Whether a GGUI window can be created (Vulkan present); probed once per process, with
+    what Taichi prints on failure kept out of the terminal (``ggui_reason`` gives it)."""
+    if "ok" not in _GGUI_STATE:
+        with _captured_stderr() as printed:
+            try:
+                with _NoImguiIni():
+                    _quiet_compile(ti.ui.Window, "probe", (8, 8), show_window=False).destroy()
+                _GGUI_STATE["ok"] = True
+            except Exception as exc:  # GGUINotAvailableException, RuntimeError("Vulkan must be ...")
+                _GGUI_STATE["ok"], _GGUI_STATE["why"] = False, str(exc).splitlines()[0]
+        said = [line.strip() for line in "".join(printed).splitlines() if line.strip()]
+        if not _GGUI_STATE["ok"] and said:
+            _GGUI_STATE["why"] += f" ({said[0]})"
     return _GGUI_STATE["ok"]
 
 
