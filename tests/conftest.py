@@ -3,6 +3,14 @@ import pytest
 import sphsw_ti
 
 
+def pytest_collection_modifyitems(items):
+    """A test that needs GGUI (the ``ggui`` fixture, directly or through another) is a ``window``
+    test: the marker follows the need, so ``-m "not window"`` leaves out exactly those."""
+    for item in items:
+        if "ggui" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.window)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def taichi_cpu():
     """One Taichi runtime for the whole session (ti.init on the CPU, f64, no fast-math)."""

@@ -22,6 +22,8 @@ from scenes import RUNS, SCENES, run_scene  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.vulkan
+@pytest.mark.subprocess
 @pytest.mark.parametrize("scene", sorted(SCENES))
 def test_the_gpu_shaped_sweep_runs_on_vulkan_with_the_cpu_bits(scene, tmp_path_factory):
     out = tmp_path_factory.getbasetemp() / "vulkan_states.npz"

@@ -1,6 +1,7 @@
 """A tiny smoke run of sphsw bench: CSV columns and the PNG plots are written, and the figures
 in them are consistent with each other (timings cannot be pinned, but they can be checked)."""
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,6 +105,7 @@ def test_skip_point_times_both_paths_and_compares_their_bits(monkeypatch):
     assert 0.5 < row["speedup"] < 2.0, row
 
 
+@pytest.mark.peer
 @pytest.mark.slow
 def test_wave_reference_converges_and_the_peer_runs_it_periodic():
     """The smooth wave's errors fall at second order for both solvers (the reference is the
@@ -179,6 +181,7 @@ def test_step_error_is_against_the_exact_step_solution():
     assert err["L1"] > 1e-2 and err["error"] == err["L1"]
 
 
+@pytest.mark.peer
 def test_peer_solvers_augmented_on_the_step_unchanged_elsewhere():
     if not _claw():
         pytest.skip("clawpack not installed")
@@ -218,3 +221,17 @@ def test_quick_bench_on_the_step_and_leveque_sets_both_balances_beside_clawpack(
         assert r["rest_s"] != "-" and r["moving_s"] != "-", r
         assert (r["pyclaw2_s"] != "-") == _claw(), r
     assert "rest against moving balance" in bench.summary(result)
+
+
+def test_docs_benchmarks_is_the_report_of_the_committed_bench_run(tmp_path, monkeypatch):
+    """docs/benchmarks.md is generated, never edited: it is what ``sphsw report docs/bench`` writes,
+    every number taken from the CSVs (a row of each CSV appears as a table row)."""
+    from sphsw_ti.bench import report
+    root = Path(__file__).resolve().parent.parent
+    monkeypatch.chdir(root)
+    text = report.markdown("docs/bench")
+    assert text == (root / "docs" / "benchmarks.md").read_text()
+    first = (root / "docs" / "bench" / "time_to_accuracy.csv").read_text().splitlines()[1].split(",")
+    assert f"| {first[0]} | {first[1]} | {first[2]} |" in text
+    with pytest.raises(ValueError, match="no CSV of a sphsw bench run"):
+        report.markdown(tmp_path)

@@ -41,6 +41,7 @@ def in_installed(installed, cwd, *args):
                           env=env, timeout=300)
 
 
+@pytest.mark.subprocess
 def test_installed_copy_finds_bundled_cases_through_importlib_resources(installed, tmp_path):
     (tmp_path / "stoker").mkdir()        # a local folder must not shadow the bundled case
     probe = textwrap.dedent("""
@@ -142,7 +143,9 @@ def test_a_problem_from_a_module_of_ones_own(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     text = ('description = "mine"\nproblem = "my_problems:slope"\nn = 40\nt_end = 0.1\n'
             '[parameters]\ndepth = 0.3\n')
-    case = cases.load(write(tmp_path, text))
+    with pytest.raises(cases.CaseError, match="names Python code .* unless you allow it"):
+        cases.load(write(tmp_path, text))          # a case file runs no code by default
+    case = cases.load(write(tmp_path, text), allow_code=True)
     assert case.domain == (0.0, 2.0) and case.bc == ["wall", "wall"]
     sim = case.simulation()
     assert np.allclose(sim.state()["h"], 0.3)
@@ -153,9 +156,9 @@ def test_a_problem_from_a_module_of_ones_own(tmp_path, monkeypatch):
                              ("my_problems:broken", "must return a sphsw_ti.io.problems.Setup")):
         with pytest.raises(cases.CaseError, match=pattern):
             cases.load(write(tmp_path, text.replace("my_problems:slope", problem)
-                             .replace("depth = 0.3", "")))
+                             .replace("depth = 0.3", "")), allow_code=True)
     with pytest.raises(cases.CaseError, match="unknown parameter 'width'"):
-        cases.load(write(tmp_path, text.replace("depth = 0.3", "width = 1")))
+        cases.load(write(tmp_path, text.replace("depth = 0.3", "width = 1")), allow_code=True)
 
 
 # ---------------------------------------------------------------- bad numbers: one line
@@ -192,7 +195,7 @@ def test_non_finite_profiles_name_the_profile(tmp_path, monkeypatch):
     for fn, pattern in (("nan_depth", "its h0 is not finite"), ("huge_flow", "its hu0 reaches 1e\\+200")):
         text = f'description = "x"\nproblem = "bad_profiles:{fn}"\nn = 20\nt_end = 1\n'
         with pytest.raises(cases.CaseError, match=pattern):
-            cases.load(write(tmp_path, text))
+            cases.load(write(tmp_path, text), allow_code=True)
 
 
 @pytest.mark.parametrize("a, b", [(0, 1e-300), (0, 1e300), (-1e308, 1e308), (0, 1e-160), (0, 1e160),

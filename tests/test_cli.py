@@ -26,6 +26,7 @@ def test_all_bundled_cases_load_and_cover_the_issue():
         assert case.description and case.t_end > 0
 
 
+@pytest.mark.subprocess
 def test_cli_run_round_trip(tmp_path):
     proc = sphsw("run", "cases/stoker.toml", "--n", "100", "--t-end", "2", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
@@ -38,6 +39,7 @@ def test_cli_run_round_trip(tmp_path):
     assert 0 < summary["errors"][-1]["L1"] < 0.05
 
 
+@pytest.mark.subprocess
 def test_cli_list():
     proc = sphsw("list")
     assert proc.returncode == 0 and "stoker" in proc.stdout and "thacker" in proc.stdout
@@ -61,6 +63,7 @@ def test_invalid_case_files_fail_with_one_line(tmp_path, text, key):
     assert not err.exists() or not any(err.iterdir())
 
 
+@pytest.mark.subprocess
 def test_cli_errors_are_one_line_exit_2(tmp_path):
     for args in (["run", str(tmp_path / "missing.toml")], ["run", "cases/stoker.toml", "--n", "-3"],
                  ["run"], ["frobnicate"], ["run", "cases/stoker.toml", "--n", "3", "--out", str(tmp_path)]):

@@ -15,6 +15,7 @@ pytest.importorskip("clawpack")
 
 
 @pytest.mark.slow
+@pytest.mark.peer
 def test_leveque_perturbation_error_at_most_clawpack_order_2():
     from sphsw_ti.bench.peer import pyclaw_run
     n, n_ref = 400, 6400

@@ -117,6 +117,7 @@ def test_interrupted_frames_leave_nothing(tmp_path, monkeypatch, capsys):
     assert [p.name for p in out.iterdir()] == ["keep.txt"]      # no frames, no hidden folder
 
 
+@pytest.mark.subprocess
 def test_ctrl_c_prints_one_line_and_exit_130(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "sphsw_ti.cli", "run", "stoker", "--n", "50000",
@@ -251,6 +252,7 @@ def test_view_offscreen_frames_span_the_run(tmp_path, monkeypatch, capsys):
     assert "(t = 0 .. 3)" in capsys.readouterr().out
 
 
+@pytest.mark.subprocess
 def test_taichi_is_quiet_unless_verbose(tmp_path):
     case = tmp_path / "f32.toml"
     case.write_text('description = "x"\nproblem = "dam_break"\nn = 50\nt_end = 0.2\n'

@@ -128,6 +128,7 @@ def test_auto_falls_back_to_matplotlib_with_one_line(thacker, monkeypatch, capsy
         render.Renderer(thacker, backend="ggui")
 
 
+@pytest.mark.subprocess
 def test_no_vulkan_process_still_writes_frames(tmp_path):
     """A real machine without a Vulkan driver (the ICD pointed at nothing): one notice, a PNG."""
     script = ("import sphsw_ti; from sphsw_ti import cases; from sphsw_ti.viz import render; sphsw_ti.init('cpu');"
@@ -142,6 +143,7 @@ def test_no_vulkan_process_still_writes_frames(tmp_path):
     assert (tmp_path / "frame_0000.png").stat().st_size > 0
 
 
+@pytest.mark.subprocess
 def test_ggui_leaves_no_imgui_ini_in_the_working_directory(tmp_path, ggui):
     """GGUI's ImGui wrote imgui.ini into the user's folder when a window was destroyed."""
     script = (f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r});"

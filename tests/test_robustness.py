@@ -99,6 +99,7 @@ def write_case(folder, name, text):
     (["run", "gauged", "n = 400\nt_end = 3.0\n[gauges]\nx = [10.0, 20.0]\nevery = 1e-9\n"],
      "[gauges] every gives about 3e+09 records x 2 gauges = 6e+09 samples; the limit is 1e+06"),
 ])
+@pytest.mark.subprocess
 def test_absurd_sizes_are_refused_at_once_in_one_line(tmp_path, args, text):
     if args[1] in ("huge", "big", "gauged"):
         args = [args[0], write_case(tmp_path, args[1], args[2])]
@@ -110,6 +111,7 @@ def test_absurd_sizes_are_refused_at_once_in_one_line(tmp_path, args, text):
     assert not (tmp_path / "o").exists() and out == ""
 
 
+@pytest.mark.subprocess
 def test_the_memory_estimate_bounds_a_measured_run(tmp_path):
     """``budget.run_bytes`` against the peak RSS of a real run at n = 1e6 (less the RSS at
     n = 1000): above it, and within 1.6 times of it."""
@@ -131,6 +133,7 @@ def frames_begun(folder):
     return any(folder.glob("o/.stoker_frames*/*.png"))
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_a_terminated_run_with_frames_leaves_nothing(tmp_path, sig):
     """SIGTERM (before: ``out/.stoker_frames.*/`` left), SIGINT and SIGHUP during a run that

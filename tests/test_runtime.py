@@ -20,6 +20,8 @@ def _python(code):
                           capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.vulkan
+@pytest.mark.subprocess
 def test_auto_never_picks_a_software_vulkan():
     """With lavapipe installed, auto used to run on it 6.6x slower than the CPU."""
     proc = _python("import sphsw_ti; print(sphsw_ti.init('auto'))")
@@ -27,6 +29,7 @@ def test_auto_never_picks_a_software_vulkan():
     assert proc.stdout.strip().splitlines()[-1] in ("x64", "arm64", "cuda")
 
 
+@pytest.mark.subprocess
 def test_cuda_without_a_gpu_is_an_error_naming_it():
     proc = _python("import sphsw_ti\n"
                    "try:\n    print('ran on', sphsw_ti.init('cuda'))\n"

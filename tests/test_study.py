@@ -112,6 +112,7 @@ def _must_not_run(*args, **kwargs):
     raise AssertionError("bad input must be refused before any member runs")
 
 
+@pytest.mark.dask
 def test_unreachable_scheduler_no_table(tmp_path, monkeypatch):
     pytest.importorskip("distributed")
     monkeypatch.setattr(study, "run_batch", _must_not_run)
@@ -161,6 +162,7 @@ def _cluster_sweep(count, batch, tmp_path, kill):
     return case, points, local, remote
 
 
+@pytest.mark.dask
 def test_cluster_sweep_survives_a_killed_worker(tmp_path):
     """2 workers, 4 batches; the worker running batch 1 is killed mid-run: the table is
     complete, batch 1's members (only) are marked retried, and it is the in-process table."""
@@ -171,6 +173,7 @@ def test_cluster_sweep_survives_a_killed_worker(tmp_path):
     _same_table(local, remote)
 
 
+@pytest.mark.dask
 @pytest.mark.slow
 def test_cluster_200_members_match_in_process(tmp_path):
     _, _, local, remote = _cluster_sweep(200, 25, tmp_path, kill=False)

@@ -8,11 +8,14 @@ import json
 import math
 from pathlib import Path
 
+# what a ratio column of time_to_accuracy.csv is relative to (older bench runs wrote ratio_to_sphsw)
+RATIOS = {"ratio_to_pyclaw2": "Clawpack order 2", "ratio_to_sphsw": "sphsw_ti's base variant"}
+
 SECTIONS = (
     ("time_to_accuracy.csv", "Time to accuracy",
      "Warm time each solver needs to reach the error target, interpolated log-log on its "
-     "work-precision curve; `ratio_to_pyclaw2` is the time over Clawpack order 2's on the same "
-     "problem in the same run (below 1: faster).", None),
+     "work-precision curve, and its time over the reference's on the same problem in the same "
+     "run (below 1: faster).", None),
     ("work_precision.csv", "Work and precision",
      "Error at the final time against the exact solution (`error`: L1(h); LeVeque's, the "
      "relative L1 of the perturbation against a fine reference) and the warm wall time of a run.",
@@ -83,6 +86,8 @@ def markdown(folder) -> str:
         if not rows:
             continue
         found = True
+        refs = [f"`{c}`: the reference is {RATIOS[c]}" for c in cols if c in RATIOS]
+        text = text + ("" if not refs else " " + "; ".join(refs) + ".")
         parts += ["", f"## {title}", "", text, "", table(columns or cols, rows)]
     if not found:
         raise ValueError(f"{folder}: no CSV of a sphsw bench run in it")
