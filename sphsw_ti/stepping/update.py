@@ -44,6 +44,11 @@ class StageUpdate:
                     edge = ti.min(ti.max(m, 0), self.count - 1)
                     hu0 = out.h * out.u
                     h, hu, _, _ = self.sources.local(edge, half, out.h, hu0)
+                    if ti.static(self.scheme.wet):
+                        # infiltration drained it: the wet-only path would divide by h, so
+                        # the call is redone on the general path (as a stage that dries)
+                        if h <= self.real(self.scheme.shore_depth):
+                            self.fields.dried[None] = 1
                     if h != out.h or hu != hu0:        # (no source: the same bits)
                         out = self.scheme.with_depth(out, h, hu)
         return out
