@@ -8,7 +8,9 @@ solvers (the table length, the ends and the sources are compile-time; the values
 
 - no NaN, ``h >= 0``, and the wet-only path (``specialize=True``) the general path's bits, with
   infiltration draining the water inside a step (MUSCL–Hancock's half-step prediction used to
-  divide by the drained depth there).
+  divide by the drained depth there);
+- the rain booked equals the table's exact integral over ``[0, t_end]`` (a step straddling a
+  switch rains the table's average over the step), and the mass balance closes to round-off.
 """
 import gc
 
@@ -37,6 +39,17 @@ def rain_table(rng, x, t_end):
     scale = 10.0 ** rng.uniform(-3, -1)
     rates = [rng.uniform(0.0, scale) * (1.0 + rng.uniform(-1, 1) * x / L) for _ in times]
     return {"times": [float(t) for t in times], "rates": rates}
+
+
+def table_integral(rain, x, t_end, dx):
+    """``dx sum_i int_0^t_end R(x_i, t) dt`` of a piecewise-constant table: row ``k`` holds on
+    ``[t_k, t_{k+1})``, the last one after ``t_last``, zero before ``t_0``."""
+    times = list(rain["times"]) + [np.inf]
+    total = 0.0
+    for k, rate in enumerate(rain["rates"]):
+        span = max(0.0, min(t_end, times[k + 1]) - max(0.0, times[k]))
+        total += span * float(np.sum(rate))
+    return total * dx
 
 
 def scene(rng, wet, drain):
@@ -87,3 +100,22 @@ def test_draining_infiltration_is_finite_positive_and_specialize_gives_the_same_
             assert np.array_equal(states[True][key], states[False][key]), (integrator, key)
         assert states[True]["steps"] == states[False]["steps"]
     assert drained >= 2         # the family holds scenes drained (nearly) dry, not only thinned
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_rain_booked_is_the_table_integral_and_the_mass_balance_closes(integrator):
+    rng = np.random.default_rng(2510 + INTEGRATORS.index(integrator))
+    worst_rain = worst_mass = through = 0.0
+    for k in range(6):
+        kw, t_end = scene(rng, wet=k % 2 == 0, drain=0)    # water left to reach the open end
+        out = run(kw, t_end, integrator=integrator)
+        exact = table_integral(kw["rain"], out["x"], t_end, out["dx"])
+        worst_rain = max(worst_rain, abs(out["rain"] - exact) / exact)
+        balance = out["balance"]
+        worst_mass = max(worst_mass, balance["relative"])
+        through += balance["outflow"] + balance["inflow"]
+    # measured: rain 2e-15 .. 3.4e-14, mass 1.5e-16 .. 1.2e-15 (before: rain 0.026 .. 0.26 off,
+    # MUSCL–Hancock's mass 2.6e-5: its booking's predictor rained the previous step's row)
+    assert worst_rain <= 1e-12, (integrator, worst_rain)
+    assert worst_mass <= 1e-12, (integrator, worst_mass)
+    assert through > 0.0             # the open end took part

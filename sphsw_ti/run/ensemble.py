@@ -174,7 +174,8 @@ class EnsembleSourceFields:
         self.n, self.m = n, rain_steps
         self.fields = {"k": block((m, n)), "infil": block((m,)),
                        "rain": block((m, rain_steps, n)), "rain_t": block((m, rain_steps), ti.f64),
-                       "row": block((m,), ti.i32), "vol": block((m, 2), ti.f64),
+                       "frac": block((m, rain_steps)), "row": block((m,), ti.i32),
+                       "last": block((m,), ti.i32), "vol": block((m, 2), ti.f64),
                        "sums": block((m, 2), ti.f64), "stage_vol": block((m, stages, 2), ti.f64)}
         for name, f in self.fields.items():
             setattr(self, name, MemberView(fields, f))
@@ -474,7 +475,7 @@ class Ensemble:
         f["rain"].from_numpy(rain)
         f["rain_t"].from_numpy(rain_t)
         f["infil"].from_numpy(infil)
-        for name in ("vol", "sums", "stage_vol", "row"):
+        for name in ("vol", "sums", "stage_vol", "row", "last", "frac"):
             f[name].from_numpy(np.zeros(f[name].shape, dtype=f[name].to_numpy().dtype))
 
     def _rows(self, name):

@@ -25,7 +25,7 @@ from ..scheme import pair_scheme
 from ..scheme.fluxes import FLUXES
 from ..scheme.limiters import LIMITERS
 from ..sources.terms import SourceTerms, fields_for
-from ..stepping.integrators import PREDICTED, STAGE_WEIGHTS, stage_times
+from ..stepping.integrators import PREDICTED, STAGE_WEIGHTS
 from ..stepping.stepper import Stepper
 
 REAL = {"f64": ti.f64, "f32": ti.f32}
@@ -155,7 +155,7 @@ class Solver:
         if choices.sources is not None:
             self.source_fields = self.source_fields_for(fields, choices.sources.rain_steps)
             self.sources = SourceTerms(fields, choices.sources, self.source_fields,
-                                       choices.stage_weights, stage_times(choices.stage_weights))
+                                       choices.stage_weights)
         self.ghosts = Ghosts(fields, self.scheme, choices.bc, choices.continues_ghosts)
         self.stepper = Stepper(fields, choices, self.scheme, ASSEMBLIES[choices.assembly],
                                self.ghosts, self.sources)

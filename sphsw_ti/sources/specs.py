@@ -20,14 +20,17 @@ same sign (never reversed), ``q -> 0`` as ``h' -> 0`` and no bound on ``dt``. Th
 state of the stage (``q' = q``) is the discrete balance of the explicit rate with the
 friction at that state, independent of ``dt``.
 
-Rain adds ``dt R`` to ``h'`` before friction; infiltration removes ``min(dt I, h')`` (never
-below 0). The volumes actually added and removed are summed in the kernel and carried through
-the Runge–Kutta stages with the same convex weights as the state, so that
-``mass = initial + rain - infiltration`` holds to round-off (``Simulation.source_volumes``).
+Rain adds ``dt R`` to ``h'`` before friction (``R`` the rate's mean over the step, the same
+in every stage: a step rains the table's exact integral); infiltration removes
+``min(dt I, h')`` (never below 0). The volumes actually added and removed are summed in the
+kernel and carried through the Runge–Kutta stages with the same convex weights as the state,
+so that ``mass = initial + rain - infiltration`` holds to round-off
+(``Simulation.source_volumes``).
 
 A coefficient (and a rain rate) is a number, a callable of ``x``, or an array of length ``n``.
 Rain may also be a table in time, ``{"times": [t0, t1, ...], "rates": [...]}``: rate ``k``
-holds on ``[t_k, t_{k+1})`` (the last one after ``t_last``, zero before ``t0``); each rate is a
+holds on ``[t_k, t_{k+1})`` (the last one after ``t_last``, zero before ``t0``), and a step
+across a switch rains each row for its share of the step; each rate is a
 number or a profile, or ``rates`` is a callable of ``(x, t)`` sampled at the listed times.
 ``coefficient_column``: the hook where a column of a topography file will plug in (it is
 another profile, passed as an array).

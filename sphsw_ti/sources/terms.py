@@ -41,16 +41,18 @@ class SourceFields:
         self.infil = ti.field(real)              # infiltration rate (one value)
         self.rain = ti.field(real)               # rain table, rates (m, n)
         self.rain_t = ti.field(ti.f64)           # its times (m,)
-        self.row = ti.field(ti.i32)              # the table row of the current stage
+        self.frac = ti.field(real)               # each row's fraction of a step that straddles
+        self.row = ti.field(ti.i32)              # the table row at the step's start (-1: before)
+        self.last = ti.field(ti.i32)             # the last row starting before the step's end
         self.vol = ti.field(ti.f64)              # committed depth sums: [0] rain, [1] infiltration
         self.stage_vol = ti.field(ti.f64)        # per stage and kind
         self.sums = ti.field(ti.f64)             # sums of the stage being swept, per kind
         fb.dense(ti.i, n).place(self.k)
         fb.dense(ti.ij, (rain_steps, n)).place(self.rain)
-        fb.dense(ti.i, rain_steps).place(self.rain_t)
+        fb.dense(ti.i, rain_steps).place(self.rain_t, self.frac)
         fb.dense(ti.i, 2).place(self.vol, self.sums)
         fb.dense(ti.ij, (self.STAGES, 2)).place(self.stage_vol)
-        fb.place(self.infil, self.row)
+        fb.place(self.infil, self.row, self.last)
         self._tree = fb.finalize()
         weakref.finalize(scene, self._tree.destroy)
 
@@ -83,7 +85,7 @@ class SourceFields:
 class SourceTerms:
     """The kernel code of one ``specs.SourceSpec`` over one scene's ``SourceFields``."""
 
-    def __init__(self, scene, spec, fields: SourceFields, stage_weights, stage_times):
+    def __init__(self, scene, spec, fields: SourceFields, stage_weights):
         self.scene, self.spec, self.f = scene, spec, fields
         self.real = scene.real
         self.law = spec.friction
@@ -91,25 +93,48 @@ class SourceTerms:
         self.has_law = self.law is not None
         self.linear = self.law == "linear"
         self.weights = tuple(stage_weights)
-        self.c = tuple(stage_times)     # each stage's input time, as a fraction of dt
         f64 = self.real == ti.f64
         # below this h^alpha (underflow territory) the quadratic friction stops the flow
         self.tiny = 1e-300 if f64 else 1e-37
 
     @ti.func
     def begin_stage(self, s: ti.template()):
-        """Zero the stage sums; pick the rain table's row for the stage time."""
+        """Zero the stage sums; before the first stage, the rain table's rows over the step
+        (``table_rows``: every stage rains at the same rate, so the step's rain is its integral)."""
         if ti.static(self.spec.rain):
             self.f.sums[0] = 0.0
-            if ti.static(self.spec.rain_steps > 1):
-                t = self.scene.t[None] + ti.static(self.c[s]) * self.scene.dt[None]
-                row = -1
-                for k in range(self.spec.rain_steps):
-                    if self.f.rain_t[k] <= t:
-                        row = k
-                self.f.row[None] = row
+            if ti.static(self.spec.rain_steps > 1 and s == 0):
+                self.table_rows()
         if ti.static(self.spec.infiltration):
             self.f.sums[1] = 0.0
+
+    @ti.func
+    def table_rows(self):
+        """The rows of the rain table that rain over the step ``[t, t + dt]``: ``row``, the one
+        at ``t`` (-1 before the table), to ``last``, the last one starting before ``t + dt``.
+        Where they differ (a switch inside the step), ``frac[k]`` is the fraction of the step row
+        ``k`` holds, ``(min(t + dt, t_{k+1}) - max(t, t_k)) / dt``, so ``dt sum_k frac[k] R_k``
+        is the exact integral of the piecewise-constant table over the step."""
+        m = ti.static(self.spec.rain_steps)
+        t0 = self.scene.t[None]
+        dt = self.scene.dt[None]
+        t1 = t0 + dt
+        row = -1
+        last = -1
+        for k in range(m):
+            if self.f.rain_t[k] <= t0:
+                row = k
+            if self.f.rain_t[k] < t1:
+                last = k
+        last = ti.max(last, row)
+        if last > row:
+            for k in range(ti.max(row, 0), last + 1):
+                end = t1
+                if k + 1 < m:
+                    end = ti.min(t1, self.f.rain_t[k + 1])
+                self.f.frac[k] = ti.cast((end - ti.max(t0, self.f.rain_t[k])) / dt, self.real)
+        self.f.row[None] = row
+        self.f.last[None] = last
 
     @ti.func
     def end_stage(self, s: ti.template()):
@@ -154,7 +179,11 @@ class SourceTerms:
             rate = ti.cast(0.0, self.real)
             if ti.static(self.spec.rain_steps > 1):
                 row = self.f.row[None]
-                if row >= 0:
+                last = self.f.last[None]
+                if last > row:        # a switch inside the step: the table's mean over it
+                    for k in range(ti.max(row, 0), last + 1):
+                        rate += self.f.frac[k] * self.f.rain[k, i]
+                elif row >= 0:
                     rate = self.f.rain[row, i]
             else:
                 rate = self.f.rain[0, i]

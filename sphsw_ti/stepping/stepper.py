@@ -117,14 +117,14 @@ class Stepper:
                 fld.lam[None] = ti.cast(0.0, self.real)
                 if fld.rejected[None] != 0:
                     self._restore(src[0], src[1])
+            if ti.static(self.has_sources):     # before the booking: its predictor rains too
+                self.sources.begin_stage(s)
             self.ghosts.fill(src[0], src[1], t0 + ti.static(self.stage_times[s]) * dt)
             if ti.static(self.ghosts.open):
                 inflow = self.booking.stage(inflow, src[0], src[1], f,
                                             ti.static(1.0 - self.stage_weights[s]))
             if ti.static(in_place and self.assembly.n_chunks > 1):
                 self.assembly.save_halos(src[0], src[1])
-            if ti.static(self.has_sources):
-                self.sources.begin_stage(s)
             self.assembly.stage(src[0], src[1], dst[0], dst[1], self.stage_weights[s], track,
                                 in_place, f)
             if ti.static(self.has_sources):
