@@ -9,28 +9,39 @@ import numbers
 import numpy as np
 
 
+def shown(value, width: int = 100) -> str:
+    """``repr(value)`` for a message: one line of at most ``width`` characters (an array of
+    more than 8 values by its shape and dtype: numpy's repr spans lines)."""
+    if isinstance(value, np.ndarray) and (value.ndim > 1 or value.size > 8):
+        return f"an array of shape {value.shape} ({value.dtype})"
+    text = repr(value)
+    if "\n" in text:
+        text = " ".join(text.split())
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
 def choice(name, value, allowed):
     if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{name} must be one of {sorted(allowed)}, got {value!r}")
+        raise ValueError(f"{name} must be one of {sorted(allowed)}, got {shown(value)}")
     return value
 
 
 def finite_number(name, value, *, low=None, low_open=True, high=None):
     """``value`` as a float, or a ``ValueError`` naming ``name`` and the allowed range."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise ValueError(f"{name} must be a finite number, got {shown(value)}")
     value = float(value)
     if low is not None and (value <= low if low_open else value < low):
-        raise ValueError(f"{name} must be {'>' if low_open else '>='} {low}, got {value!r}")
+        raise ValueError(f"{name} must be {'>' if low_open else '>='} {low}, got {shown(value)}")
     if high is not None and value > high:
-        raise ValueError(f"{name} must be <= {high}, got {value!r}")
+        raise ValueError(f"{name} must be <= {high}, got {shown(value)}")
     return value
 
 
 def integer(name, value, *, low=None, high=None):
     """``value`` as an int (not a bool, not a float), within ``[low, high]``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
+        raise ValueError(f"{name} must be an integer, got {shown(value)}")
     value = int(value)
     if (low is not None and value < low) or (high is not None and value > high):
         bound = (f"in [{low}, {high}]" if low is not None and high is not None else
@@ -61,9 +72,9 @@ def real_array(name, value, what):
     elif is_number(value):
         return np.asarray(float(value))
     elif isinstance(value, (str, bytes, bool, np.bool_)) or value is None:
-        raise ValueError(f"{name} must be {what}, got {value!r}")
+        raise ValueError(f"{name} must be {what}, got {shown(value)}")
     elif isinstance(value, numbers.Complex):
-        raise ValueError(f"{name} must be real, got {value!r}")
+        raise ValueError(f"{name} must be real, got {shown(value)}")
     else:        # a sequence: each element looked at (numpy would turn [1, True] into [1, 1])
         try:
             arr = np.asarray(value, dtype=object)
@@ -71,7 +82,7 @@ def real_array(name, value, what):
             raise ValueError(f"{name} must be {what}") from None
         if arr.size and not all(is_number(v) for v in arr.flat):
             bad = next(v for v in arr.flat if not is_number(v))
-            raise ValueError(f"{name} must be {what}, got an element {bad!r}")
+            raise ValueError(f"{name} must be {what}, got an element {shown(bad)}")
     if np.iscomplexobj(arr):
         raise ValueError(f"{name} must be real, got complex values")
     if arr.dtype.kind == "O" and arr.size and all(is_number(v) for v in arr.flat):

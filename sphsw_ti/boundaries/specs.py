@@ -14,6 +14,7 @@ bit masks (``EVENTS``); ``Simulation.run`` warns once per event.
 from dataclasses import dataclass
 
 from ..discretization.lattice import SIDES
+from ..validation import shown
 from .series import TimeSeries, parse_value
 
 WALL, PERIODIC, TRANSMISSIVE, DISCHARGE, HEIGHT, DISCHARGE_HEIGHT = range(6)
@@ -74,19 +75,19 @@ class BoundarySpec:
 def _parse_side(spec, side: str, base=None):
     if isinstance(spec, str):
         if spec not in _NAMES:
-            raise ValueError(f"bc ({side}) must be {ALLOWED}; got {spec!r}")
+            raise ValueError(f"bc ({side}) must be {ALLOWED}; got {shown(spec)}")
         return BoundarySpec(_NAMES[spec]), {}
     if isinstance(spec, dict) and 1 <= len(spec) <= 2:
         for key in spec:
             if key not in _VALUED:
-                raise ValueError(f"bc ({side}) must be {ALLOWED}; got unknown key {key!r}")
+                raise ValueError(f"bc ({side}) must be {ALLOWED}; got unknown key {shown(key)}")
         values = {key: parse_value(side, key, value, base=base) for key, value in spec.items()}
         series = {key: v for key, v in values.items() if isinstance(v, TimeSeries)}
         const = {key: (0.0 if key in series else v) for key, v in values.items()}
         kind = DISCHARGE_HEIGHT if len(values) == 2 else _VALUED[next(iter(values))]
         return BoundarySpec(kind, q=const.get("discharge", 0.0), h=const.get("height", 0.0),
                             q_series="discharge" in series, h_series="height" in series), series
-    raise ValueError(f"bc ({side}) must be {ALLOWED}; got {spec!r}")
+    raise ValueError(f"bc ({side}) must be {ALLOWED}; got {shown(spec)}")
 
 
 def parse_bc_series(bc, *, base=None):
@@ -94,7 +95,7 @@ def parse_bc_series(bc, *, base=None):
     if isinstance(bc, (str, dict)):
         bc = (bc, bc)
     if not isinstance(bc, (tuple, list)) or len(bc) != 2:
-        raise ValueError(f"bc must be one spec or a pair (left, right) of {ALLOWED}; got {bc!r}")
+        raise ValueError(f"bc must be one spec or a pair (left, right) of {ALLOWED}; got {shown(bc)}")
     parsed = [_parse_side(spec, side, base) for spec, side in zip(bc, SIDES)]
     (left, _), (right, _) = parsed
     if (left.kind == PERIODIC) != (right.kind == PERIODIC):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..validation import finite_number, integer
+from ..validation import finite_number, integer, shown
 from .kernels import KERNELS, SmoothingKernel, _kappa_error, min_kappa
 
 SIDES = ("left", "right")          # the two ends of the line, at x = a and x = b
@@ -66,10 +66,10 @@ def lattice_gradient(kernel: str, kappa: float, dx: float) -> LatticeGradient:
     Offsets ``k`` with ``k < kappa`` (inside the support) and ``theta'(k/kappa) != 0`` count.
     """
     if not isinstance(kernel, SmoothingKernel) and kernel not in KERNELS:
-        raise ValueError(f"kernel must be one of {sorted(KERNELS)} or a SmoothingKernel, got {kernel!r}")
+        raise ValueError(f"kernel must be one of {sorted(KERNELS)} or a SmoothingKernel, got {shown(kernel)}")
     kappa = float(kappa)
     if not (math.isfinite(kappa) and 1.0 < kappa <= 16.0):
-        raise ValueError(f"kappa must be in (1, 16], got {kappa!r}")
+        raise ValueError(f"kappa must be in (1, 16], got {shown(kappa)}")
     dx = float(dx)
     try:
         ell2 = (kappa * dx) ** 2 if math.isfinite(dx) and dx > 0.0 else math.inf
@@ -116,7 +116,7 @@ class UniformLattice:
         try:
             a, b = domain
         except (TypeError, ValueError):
-            raise ValueError(f"domain must be a pair (a, b), got {domain!r}") from None
+            raise ValueError(f"domain must be a pair (a, b), got {shown(domain)}") from None
         a = finite_number("domain[0]", a)
         b = finite_number("domain[1]", b)
         if not b > a or not math.isfinite(b - a):

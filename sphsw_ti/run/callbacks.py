@@ -12,7 +12,7 @@ import csv
 
 import numpy as np
 
-from ..validation import finite_number, real_array
+from ..validation import finite_number, real_array, shown
 
 MAX_STOPS = 10_000_000        # callback times one run may land on
 
@@ -29,7 +29,7 @@ def _times_of(name, values, t0, t_end) -> list:
     if isinstance(values, (int, float)) and not isinstance(values, bool):
         values = (values,)
     if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
-        raise ValueError(f"{name} must be a time or a sequence of times, got {values!r}")
+        raise ValueError(f"{name} must be a time or a sequence of times, got {shown(values)}")
     values = list(values)
     if len(values) > MAX_STOPS:
         raise ValueError(f"{name} has {len(values)} times; at most {MAX_STOPS:.0e}")
@@ -38,9 +38,11 @@ def _times_of(name, values, t0, t_end) -> list:
 
 def _grid(every, t0, t_end, name="every") -> list:
     every = finite_number(name, every, low=0.0)
-    count = int((t_end - t0) / every)
-    if count > MAX_STOPS:
-        raise ValueError(f"{name}={every} gives {count} callbacks up to t_end; at most {MAX_STOPS:.0e}")
+    count = (t_end - t0) / every         # inf for a subnormal every: compared before int()
+    if not count <= MAX_STOPS:
+        raise ValueError(f"{name}={every} gives {count:.3g} callbacks up to t_end; at most "
+                         f"{MAX_STOPS:.0e}")
+    count = int(count)
     return [t0 + k * every for k in range(1, count + 1)]
 
 
@@ -55,13 +57,13 @@ def stops_of(t0, t_end, *, callback=None, at=(), every=None, callbacks=()) -> li
             raise ValueError("at and every need a callback")
     else:
         if not callable(callback):
-            raise ValueError(f"callback must be callable, got {callback!r}")
+            raise ValueError(f"callback must be callable, got {shown(callback)}")
         times = _times_of("at", at, t0, t_end) + ([] if every is None else _grid(every, t0, t_end))
         for t in set(times) | {t_end}:
             due.setdefault(t, []).append(callback)
     for k, cb in enumerate(callbacks):
         if not callable(cb):
-            raise ValueError(f"callbacks[{k}] must be callable, got {cb!r}")
+            raise ValueError(f"callbacks[{k}] must be callable, got {shown(cb)}")
         times = _times_of(f"callbacks[{k}].at", getattr(cb, "at", None), t0, t_end)
         if getattr(cb, "every", None) is not None:
             times += _grid(cb.every, t0, t_end, f"callbacks[{k}].every")
@@ -79,7 +81,7 @@ class Gauges:
         x = np.atleast_1d(real_array("gauges x", x, "a list of positions (numbers)"))
         a, b = sim.domain
         if x.ndim != 1 or x.size == 0 or not np.all(np.isfinite(x)):
-            raise ValueError(f"gauges x must be a non-empty list of finite positions, got {x!r}")
+            raise ValueError(f"gauges x must be a non-empty list of finite positions, got {shown(x)}")
         bad = (x < a) | (x > b)
         if bad.any():
             raise ValueError(f"gauge at x={float(x[bad.argmax()]):g} is outside the domain [{a:g}, {b:g}]")

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields
 
 from ..discretization.kernels import SmoothingKernel
 from ..runtime.backend import ARCHS
-from ..validation import choice, finite_number, integer, magnitude_limit
+from ..validation import choice, finite_number, integer, magnitude_limit, shown
 
 # The vocabularies of the named choices (tests/test_architecture.py checks each against its
 # implementation's registry).
@@ -41,7 +41,7 @@ def _named_or_object(name, value, names, *, check):
         return choice(name, value, names)
     if check(value):
         return value
-    raise ValueError(f"{name} must be one of {sorted(names)} or your own object, got {value!r}")
+    raise ValueError(f"{name} must be one of {sorted(names)} or your own object, got {shown(value)}")
 
 
 def _is_kernel(value) -> bool:
@@ -61,7 +61,7 @@ def _specializations(specialize):
         return tuple(SPECIALIZATIONS) if specialize else ()
     if isinstance(specialize, str) or not hasattr(specialize, "__iter__"):
         raise ValueError(f"specialize must be True, False or a collection of {list(SPECIALIZATIONS)}, "
-                         f"got {specialize!r}")
+                         f"got {shown(specialize)}")
     names = set(specialize)
     unknown = names - set(SPECIALIZATIONS)
     if unknown:
@@ -147,11 +147,13 @@ class Options:
         put("kernel", _named_or_object("kernel", self.kernel, KERNELS, check=_is_kernel))
         put("limiter", _named_or_object("limiter", self.limiter, LIMITERS, check=callable))
         if isinstance(self.kappa, bool) or not isinstance(self.kappa, numbers.Real):
-            raise ValueError(f"kappa must be a number in (1, 16], got {self.kappa!r}")
+            raise ValueError(f"kappa must be a number in (1, 16], got {shown(self.kappa)}")
         put("kappa", float(self.kappa))
-        if isinstance(self.order, bool) or self.order not in (1, 2):
+        # a type check first: ``array in (1, 2)`` raises numpy's "truth value is ambiguous"
+        if (isinstance(self.order, bool) or not isinstance(self.order, numbers.Real)
+                or self.order not in (1, 2)):
             raise ValueError(f"order must be 1 (the poster's scheme) or 2 (MUSCL along pairs), "
-                             f"got {self.order!r}")
+                             f"got {shown(self.order)}")
         put("order", int(self.order))
         choice("integrator", self.integrator, ("auto",) + INTEGRATORS)
         if self.integrator in PREDICTED and self.order != 2:
@@ -162,13 +164,14 @@ class Options:
             put("dt", finite_number("dt", self.dt, low=0.0))
         put("max_retries", integer("max_retries", self.max_retries, low=0, high=1 << 20))
         if not isinstance(self.banks, bool):
-            raise ValueError(f"banks must be True or False, got {self.banks!r}")
+            raise ValueError(f"banks must be True or False, got {shown(self.banks)}")
         choice("balance", self.balance, BALANCES)
-        if self.bore_limiter in (None, "none"):
+        if self.bore_limiter is None or (isinstance(self.bore_limiter, str)
+                                         and self.bore_limiter == "none"):
             put("bore_limiter", None)
         elif isinstance(self.bore_limiter, str) and self.bore_limiter not in LIMITERS:
             raise ValueError(f"bore_limiter must be one of {sorted(LIMITERS)}, 'none' (None) or "
-                             f"your own ti.func, got {self.bore_limiter!r}")
+                             f"your own ti.func, got {shown(self.bore_limiter)}")
         else:
             put("bore_limiter", _named_or_object("bore_limiter", self.bore_limiter, LIMITERS,
                                                  check=callable))

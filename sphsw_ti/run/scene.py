@@ -19,7 +19,7 @@ from ..boundaries.specs import parse_bc_series, tabled
 from ..discretization.lattice import SIDES, UniformLattice
 from ..scheme.base import depth_thresholds
 from ..sources import specs as source_specs
-from ..validation import magnitude_limit, profile
+from ..validation import magnitude_limit, profile, shown
 from .options import Options, unknown_option
 from .solver import Choices, continues_ghosts
 
@@ -117,7 +117,7 @@ class Scene:
         sources = Sources.parse(x, options.g, friction=friction, rain=rain,
                                 infiltration=infiltration, limit=limit)
         if source is not None and not callable(source):
-            raise ValueError(f"source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got {source!r}")
+            raise ValueError(f"source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got {shown(source)}")
         return cls(lattice, options, Z, h, hu, (left, right), series, sources, source)
 
     # ------------------------------------------------------------------ what follows

@@ -19,7 +19,7 @@ from ..discretization.lattice import SIDES, UniformLattice
 from ..runtime import backend
 from ..runtime.crossover import loop_for
 from ..runtime.pool import POOL
-from ..validation import finite_number, integer, magnitude_limit, profile
+from ..validation import finite_number, integer, magnitude_limit, profile, shown
 from . import mass as mass_book
 from .callbacks import stops_of
 from .scene import Scene, merge_options
@@ -340,9 +340,11 @@ class Simulation:
                 hf, huf = h[edge], hu[edge]
             else:
                 try:
+                    if isinstance(value, (str, bytes, bytearray)):    # b"ab" unpacks to 97, 98
+                        raise TypeError
                     hf, huf = value
                 except (TypeError, ValueError):
-                    raise ValueError(f"far field ({name}) must be a pair (h, hu), got {value!r}") from None
+                    raise ValueError(f"far field ({name}) must be a pair (h, hu), got {shown(value)}") from None
             hf = finite_number(f"far field ({name}) h", hf, low=0.0, low_open=False)
             huf = finite_number(f"far field ({name}) hu", huf)
             fld.side("bc_far_h", name)[None] = hf

@@ -88,10 +88,10 @@ def parse_friction(friction, x, limit=None):
         return None, None
     if not isinstance(friction, dict) or len(friction) != 1:
         raise ValueError(f"friction must be one {{law: coefficient}} with law one of "
-                         f"{sorted(LAWS)}, got {friction!r}")
+                         f"{sorted(LAWS)}, got {validation.shown(friction)}")
     (law, value), = friction.items()
     if law not in LAWS:
-        raise ValueError(f"friction law must be one of {sorted(LAWS)}, got unknown law {law!r}")
+        raise ValueError(f"friction law must be one of {sorted(LAWS)}, got unknown law {validation.shown(law)}")
     coef = profile(f"friction {law} coefficient {LAWS[law][1]}", value, x, limit)
     if law == "chezy" and np.any(coef <= 0.0):
         raise ValueError(f"friction chezy coefficient C must be > 0 everywhere "
@@ -126,7 +126,7 @@ def parse_rain(rain, x, limit=None):
         times = rain["times"]
         if not isinstance(times, (list, tuple, np.ndarray)) or len(times) == 0 or any(
                 _bad_number(t) or not math.isfinite(t) for t in times):
-            raise ValueError(f"rain times must be a non-empty list of finite numbers, got {times!r}")
+            raise ValueError(f"rain times must be a non-empty list of finite numbers, got {validation.shown(times)}")
         times = np.asarray(times, dtype=np.float64)
         if np.any(np.diff(times) <= 0.0):
             raise ValueError(f"rain times must be increasing, got {times.tolist()}")
@@ -144,7 +144,7 @@ def parse_rain(rain, x, limit=None):
         else:
             if not isinstance(rates, (list, tuple)) or len(rates) != len(times):
                 raise ValueError(f"rain rates must be a list as long as times ({len(times)}) "
-                                 f"or a callable of (x, t), got {rates!r}")
+                                 f"or a callable of (x, t), got {validation.shown(rates)}")
             rows = [profile(f"rain rate at t={t:g}", r, x, limit) for t, r in zip(times, rates)]
         return times, np.stack(rows)
     return np.array([-math.inf]), profile("rain", rain, x, limit)[None, :]
@@ -156,8 +156,8 @@ def parse_infiltration(infiltration, limit=None):
         return None
     if _bad_number(infiltration) or not math.isfinite(infiltration) or infiltration < 0.0:
         raise ValueError(f"infiltration must be a finite number >= 0 (a rate, m/s), "
-                         f"got {infiltration!r}")
+                         f"got {validation.shown(infiltration)}")
     if limit is not None and infiltration > limit:
         raise ValueError(f"infiltration must be <= {limit:.3g} (the fluxes overflow beyond), "
-                         f"got {infiltration!r}")
+                         f"got {validation.shown(infiltration)}")
     return float(infiltration)
