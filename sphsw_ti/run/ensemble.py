@@ -22,6 +22,7 @@ one fields tree, each kernel skipping the members it does not own (``owner``); a
 member that dries is redone on the general path, as ``Simulation`` does.
 """
 import dataclasses
+import itertools
 import math
 import time
 import weakref
@@ -36,7 +37,7 @@ from ..runtime import backend, shims
 from ..runtime.fields import RUN_SCALARS, RUN_STATE, scalar_type
 from ..runtime.pool import FieldPool
 from ..sources.terms import SourceFields
-from ..validation import finite_number, integer
+from ..validation import finite_number, integer, shown
 from . import mass as mass_book
 from .callbacks import stops_of
 from .scene import Scene, merge_options
@@ -271,7 +272,7 @@ def member_scene(lattice, options, k, spec, bc_base=None) -> Scene:
     """Validate member ``k`` (a dict of ``MEMBER_KEYS``) as ``Simulation`` would
     (``Scene.build``: the same checks and messages); a ``ValueError`` names the member."""
     if not isinstance(spec, dict):
-        raise ValueError(f"member {k}: must be a dict of {list(MEMBER_KEYS)}, got {spec!r}")
+        raise ValueError(f"member {k}: must be a dict of {list(MEMBER_KEYS)}, got {shown(spec)}")
     unknown = sorted(set(spec) - set(MEMBER_KEYS))
     if unknown:
         raise ValueError(f"member {k}: unknown key {unknown[0]!r}; allowed: {list(MEMBER_KEYS)}")
@@ -327,22 +328,32 @@ class Ensemble:
     def __init__(self, members, *, domain=(0.0, 1.0), n=400, options=None, bc_base=None,
                  capacity=None, shared_dt=False, **option_values):
         if isinstance(members, dict) or not hasattr(members, "__iter__"):
-            raise ValueError(f"members must be a list of dicts of {list(MEMBER_KEYS)}, got {members!r}")
+            raise ValueError(f"members must be a list of dicts of {list(MEMBER_KEYS)}, got {shown(members)}")
+        options = merge_options(options, option_values)         # validated before Taichi starts
+        lattice = UniformLattice.build(domain, n, options.kernel, options.kappa, options.order)
+        # at most MAX_PARTICLES / n members, counted (or taken up to one more) before a list of
+        # them is made: range(10**12) or an endless generator is refused, not materialized
+        most = MAX_PARTICLES // lattice.n
+        sized = hasattr(members, "__len__")
+        if not sized:
+            members = list(itertools.islice(members, most + 1))
+        if len(members) > most:
+            raise ValueError(f"members must be at most {most} at n={lattice.n} (members times "
+                             f"particles <= {MAX_PARTICLES_TEXT}), got "
+                             f"{len(members) if sized else f'more than {most}'}")
         members = list(members)
         if not members:
             raise ValueError("an Ensemble needs at least one member, got an empty list")
         m = len(members)
         capacity = m if capacity is None else integer("capacity", capacity, low=m)
-        options = merge_options(options, option_values)         # validated before Taichi starts
-        lattice = UniformLattice.build(domain, n, options.kernel, options.kappa, options.order)
         if capacity * lattice.n > MAX_PARTICLES:
             raise ValueError(f"capacity * n must be <= {MAX_PARTICLES_TEXT} (members times "
                              f"particles), got {capacity} * {lattice.n}")
-        if shared_dt not in (True, False):
-            raise ValueError(f"shared_dt must be True or False, got {shared_dt!r}")
+        if not isinstance(shared_dt, (bool, np.bool_)):
+            raise ValueError(f"shared_dt must be True or False, got {shown(shared_dt)}")
         if shared_dt and options.dt is not None:
             raise ValueError(f"shared_dt needs an adaptive dt (dt=None), got dt={options.dt}")
-        self.shared_dt = shared_dt
+        self.shared_dt = bool(shared_dt)
         self.lattice, self.options = lattice, options
         self.domain, self.n, self.dx, self.g, self.x = (lattice.domain, lattice.n, lattice.dx,
                                                        options.g, lattice.x)
@@ -563,8 +574,8 @@ class Ensemble:
         ``callbacks`` as ``Simulation.run`` (with one ``t_end`` for all): the members land on
         each time, ``cb(ensemble)`` is called there."""
         self._not_running("run()")
-        if errors not in ("raise", "mark"):
-            raise ValueError(f"errors must be 'raise' or 'mark', got {errors!r}")
+        if not isinstance(errors, str) or errors not in ("raise", "mark"):
+            raise ValueError(f"errors must be 'raise' or 'mark', got {shown(errors)}")
         t_end = self._targets(t_end)
         t_now = self.t
         one = bool(np.all(t_end == t_end[0]) and np.all(t_now == t_now[0]))
@@ -588,7 +599,7 @@ class Ensemble:
         """``t_end`` as one finite target per member, none before the member's time."""
         m = self.m
         if isinstance(t_end, (bool, str, bytes)):
-            raise ValueError(f"t_end must be a number or one number per member, got {t_end!r}")
+            raise ValueError(f"t_end must be a number or one number per member, got {shown(t_end)}")
         values = np.asarray(t_end, dtype=object)
         if values.ndim > 1 or (values.ndim == 1 and values.shape[0] != m):
             raise ValueError(f"t_end must be a number or one per member ({m}), got "
