@@ -174,7 +174,6 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
     offscreen frame rate at n = 20000 and the profile of a step by phase."""
     runtime.init(arch)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     problems = list(problems or PROBLEMS) if work_precision else []
     for p in problems:
         if p not in PROBLEMS:
@@ -197,6 +196,7 @@ def run_bench(out="bench_out", *, quick=False, problems=None, sizes=None, varian
                 raise ValueError(f"variant must be one of {sorted(all_known)}, got {v!r}")
             known[v] = all_known[v]
         var = [(v, known[v]) for v in variant_names]
+    out.mkdir(parents=True, exist_ok=True)      # once the names are checked: none on a refusal
     notes = []
     have_peer, note = peer_available(out) if peer else (False, "peer disabled (--no-peer)")
     notes.append(note)

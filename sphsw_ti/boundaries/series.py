@@ -16,7 +16,7 @@ import numpy as np
 import taichi as ti
 
 from ..discretization.lattice import SIDES
-from ..validation import is_number, real_array
+from ..validation import is_number, real_array, shown
 
 KEYS = ("discharge", "height")
 # table slots of the fields' series tables: side * 2 + (0 discharge, 1 height)
@@ -102,9 +102,11 @@ def read_table(path, where, key):
     line of names, then numbers), at most ``MAX_TABLE_ROWS`` rows; ``ValueError`` names the
     file and the line."""
     out = []
+    reader = None
     try:
         with open(os.fspath(path), newline="", encoding="utf-8-sig") as fh:
-            for line, row in enumerate(csv.reader(fh), start=1):
+            reader = csv.reader(fh)
+            for line, row in enumerate(reader, start=1):
                 if not row or not any(c.strip() for c in row):
                     continue
                 if not out and line == 1 and not _numeric(row):
@@ -121,6 +123,9 @@ def read_table(path, where, key):
                          f"{exc.object[exc.start:exc.start + 1]!r} cannot be decoded)") from None
     except OSError as exc:
         raise ValueError(f"{where}: {key} table {path}: cannot read ({exc.strerror or exc})") from None
+    except csv.Error as exc:        # e.g. an unclosed quote: a field over the csv field limit
+        raise ValueError(f"{where}: {key} table {path}: not CSV text near line "
+                         f"{reader.line_num} ({exc})") from None
     return out
 
 
@@ -149,7 +154,7 @@ def parse_value(side, key, value, *, base=None):
         if base is not None and not os.path.isabs(path):
             path = os.path.join(os.fspath(base), path)
         if isinstance(value, str) and _numeric([value]) and not os.path.exists(path):
-            raise ValueError(f"{where} {key} must be a number, got the string {value!r} (a "
+            raise ValueError(f"{where} {key} must be a number, got the string {shown(value)} (a "
                              f"string names a CSV file of (t, value) rows)")
         source = os.fspath(value)
         value = read_table(path, where, key)
@@ -172,12 +177,12 @@ def parse_value(side, key, value, *, base=None):
         return TimeSeries(key, t, v, source=source)
     if not is_number(value):     # float(True) and float(b"1") would be 1
         raise ValueError(f"{where} {key} must be a number, a table of (t, value) rows, a CSV "
-                         f"file or a callable of t, got {value!r}")
+                         f"file or a callable of t, got {shown(value)}")
     number = float(value)
     if not math.isfinite(number):
-        raise ValueError(f"{where} {key} must be finite, got {value!r}")
+        raise ValueError(f"{where} {key} must be finite, got {shown(value)}")
     if key == "height" and number <= 0.0:
-        raise ValueError(f"{where} height must be > 0, got {value!r}")
+        raise ValueError(f"{where} height must be > 0, got {shown(value)}")
     return number
 
 

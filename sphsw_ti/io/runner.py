@@ -13,6 +13,7 @@ import numpy as np
 
 from ..run.callbacks import Gauges
 from ..run.options import Options
+from ..validation import finite_number, integer
 from . import budget, cases
 from .cases import Case, sha256
 
@@ -243,6 +244,7 @@ def case_from_results(json_path, *, allow_code=False, force=False) -> tuple[Case
         raise ValueError(f"--from {json_path}: not a results JSON of sphsw run (no case_file and "
                          f"run records; written by an older version?)")
     cf = rec["case_file"]
+    _check_record(json_path, rec)
     base = Path(cf["base"])
     for role, entry in (cf.get("files") or {}).items():
         target = Path(entry["path"]) if Path(entry["path"]).is_absolute() else base / entry["path"]
@@ -263,6 +265,35 @@ def case_from_results(json_path, *, allow_code=False, force=False) -> tuple[Case
         raise ValueError(f"--from {json_path}: its options cannot be rebuilt ({exc}); a flux, "
                          f"kernel or limiter of your own is recorded by name only") from None
     return dataclasses.replace(case, options=options, name=name), rec["run"]
+
+
+def _check_record(json_path, rec):
+    """The shape of a results JSON's ``case_file``, ``options`` and ``run`` records (what
+    ``case_from_results`` and ``sphsw run --from`` read); a ``ValueError`` names the field."""
+    cf, run = rec["case_file"], rec["run"]
+    files = cf.get("files") or {}
+    checks = (
+        ("case_file.base", isinstance(cf.get("base"), str), "a folder path"),
+        ("case_file.files", isinstance(files, dict) and all(
+            isinstance(e, dict) and isinstance(e.get("path"), str)
+            and isinstance(e.get("sha256"), str) for e in files.values()),
+         "a table of {path, sha256} records"),
+        ("case_file.content", isinstance(cf.get("content"), dict), "the case's tables"),
+        ("case_file.name", cf.get("name") is None or isinstance(cf["name"], str), "a name"),
+        ("case_file.path", cf.get("path") is None or isinstance(cf["path"], str), "a path"),
+        ("options", isinstance(rec.get("options"), dict), "a table of solver options"),
+        ("run", isinstance(run, dict), "a table with n and t_end"))
+    for field, ok, what in checks:
+        if not ok:
+            raise ValueError(f"--from {json_path}: not a results JSON of sphsw run ({field} must "
+                             f"be {what})")
+    for key, check in (("n", lambda v: integer("n", v, low=1)),
+                       ("t_end", lambda v: finite_number("t_end", v, low=0.0, low_open=False)),
+                       ("frames", lambda v: v is None or integer("frames", v, low=0))):
+        try:
+            check(run.get(key))
+        except ValueError as exc:
+            raise ValueError(f"--from {json_path}: run.{exc}") from None
 
 
 def run_case(case: Case, *, n=None, t_end=None, on_output=None, frames=None, on_frame=None,
