@@ -321,7 +321,14 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
         raise CaseError(f"{path}: output_times must lie in [0, t_end={t_end:g}], got "
                         f"{times[0] if times[0] < 0 else times[-1]!r}")
     n = _number(path, "n", data["n"], int)
-    lattice = check_lattice(path, domain, n, options)     # its positions are not built yet
+    try:
+        lattice = check_lattice(path, domain, n, options)     # its positions are not built yet
+    except CaseError as exc:
+        if "domain" in data or "domain" not in str(exc):
+            raise
+        # the case gave no domain: the problem made it from its [parameters] (thacker's L)
+        raise CaseError(f"{exc} (the domain of problem {problem!r} from its [parameters]; "
+                        f"give domain = [a, b] or change them)") from None
     try:        # before any array of n values is: the positions, the bed, the initial state
         budget.check_run_memory(n, len({*times, t_end}), force=force)
     except ValueError as exc:

@@ -273,7 +273,7 @@ def member_scene(lattice, options, k, spec, bc_base=None) -> Scene:
     (``Scene.build``: the same checks and messages); a ``ValueError`` names the member."""
     if not isinstance(spec, dict):
         raise ValueError(f"member {k}: must be a dict of {list(MEMBER_KEYS)}, got {shown(spec)}")
-    unknown = sorted(set(spec) - set(MEMBER_KEYS))
+    unknown = sorted(set(spec) - set(MEMBER_KEYS), key=str)    # keys of any type
     if unknown:
         raise ValueError(f"member {k}: unknown key {unknown[0]!r}; allowed: {list(MEMBER_KEYS)}")
     scene_keys = {key: spec[key] for key in MEMBER_KEYS[:7] if key in spec}

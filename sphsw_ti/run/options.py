@@ -62,8 +62,10 @@ def _specializations(specialize):
     if isinstance(specialize, str) or not hasattr(specialize, "__iter__"):
         raise ValueError(f"specialize must be True, False or a collection of {list(SPECIALIZATIONS)}, "
                          f"got {shown(specialize)}")
-    names = set(specialize)
-    unknown = names - set(SPECIALIZATIONS)
+    names = list(specialize)
+    if not all(isinstance(s, str) for s in names):        # set() of a dict raises TypeError
+        raise ValueError(f"specialize must name only {list(SPECIALIZATIONS)}, got {shown(specialize)}")
+    unknown = set(names) - set(SPECIALIZATIONS)
     if unknown:
         raise ValueError(f"specialize must name only {list(SPECIALIZATIONS)}, got {sorted(unknown)}")
     return tuple(s for s in SPECIALIZATIONS if s in names)

@@ -119,10 +119,10 @@ def parse_rain(rain, x, limit=None):
     if rain is None:
         return None
     if isinstance(rain, dict):
-        unknown = sorted(set(rain) - {"times", "rates"})
+        unknown = sorted(set(rain) - {"times", "rates"}, key=str)    # keys of any type
         if unknown or "times" not in rain or "rates" not in rain:
             raise ValueError(f"rain as a table must be {{'times': [...], 'rates': [...]}}, got "
-                             f"keys {sorted(rain)}")
+                             f"keys {sorted(rain, key=str)}")
         times = rain["times"]
         if not isinstance(times, (list, tuple, np.ndarray)) or len(times) == 0 or any(
                 _bad_number(t) or not math.isfinite(t) for t in times):
