@@ -15,12 +15,15 @@ grow by 1 GB over the whole fuzz.
 """
 from __future__ import annotations
 
+import copy
 import io
 import itertools
 import json
 import math
+import os
 import re
 import resource
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -32,7 +35,7 @@ from sphsw_ti.cli import commands as cli
 from sphsw_ti.io import cases
 from sphsw_ti.runtime.pool import FieldPool
 
-SEED = 25
+SEED = int(os.environ.get("SPHSW_FUZZ_SEED", 25))      # another seed explores other inputs
 NAN, INF = float("nan"), float("inf")
 COUNTS = {"valid": 0, "refused": 0}
 START_RSS = []       # ru_maxrss (kB) when the fuzz starts
@@ -357,11 +360,16 @@ def test_case_files_and_beds(tmp_path, capsys, monkeypatch):
     root = tmp_path / "work"
     root.mkdir()
     monkeypatch.chdir(root)
+    bundled = [tomllib.loads(p.read_text()) for p in cases.bundled()]      # seeds too
+    for p in cases.bundled_root().iterdir():
+        if p.name.endswith(".csv"):
+            (root / p.name).write_bytes(p.read_bytes())
     problems = []
     for k in range(160):
         bed = f"bed_{k}.npz" if k % 9 == 3 else f"bed_{k}.csv"
         table = f"hydro_{k}.csv"
-        data = seeds(bed, table)[2 if k in MILLION else int(rng.integers(5))]
+        family = seeds(bed, table) + [copy.deepcopy(b) for b in bundled]
+        data = family[2 if k in MILLION else int(rng.integers(len(family)))]
         touched = mutate_case(rng, data) if rng.random() < 0.8 and k not in MILLION else []
         if k in MILLION:
             content, kind = million_rows(MILLION[k]), "million_bad" if MILLION[k] else "valid"
@@ -522,7 +530,14 @@ def api_bad(rng, n=50):
             10 ** 30, 1.5, [], [1.0], [[1.0]], {}, {"manning": "x"}, Noisy(), 1 + 1j,
             np.array(["a"]), np.array([True] * n), np.full(n, NAN), np.ones(n - 1), np.ones((n, 2)),
             lambda x: "a", lambda x: 1 / 0, lambda x: np.ones(3), lambda: 1, ("a", "b"), (0.0, NAN),
-            frozenset(), range(3), np.float32(NAN), np.int64(-5), [1.0, None]]
+            frozenset(), range(3), np.float32(NAN), np.int64(-5), [1.0, None],
+            # tables of the boundaries and sources, broken
+            {1: 0.0, "a": 1.0}, {"times": [0.0, 1.0], "rates": [1.0]}, {"times": [1.0, 0.0], "rates": [0.0, 0.0]},
+            {"times": np.ones((2, 2)), "rates": [0.0, 0.0]}, {"times": [0.0], "rates": lambda x, t: "a"},
+            {"discharge": np.ones(3)}, {"discharge": [[NAN, 1.0]]}, {"height": [[0.0, 1.0], [0.0, 2.0]]},
+            {"discharge": [[0.0, 1.0], [1.0, b"1"]]}, {"height": -1.0, "discharge": 1.0}, {"manning": -1.0},
+            {"chezy": 0.0}, {"manning": 0.03, "chezy": 3.0}, {"darcy": np.full(n, INF)},
+            ("wall", {"discharge": "nope.csv"}), ("periodic", "wall"), ({}, {}), ("wall",) * 3]
     return pool[int(rng.integers(len(pool)))]
 
 
@@ -651,13 +666,14 @@ def method_calls(rng, sim, ens):
                                        if name == "x" else BAD_EVERY if name == "every" else BAD_AT)}
         if name == "x" and args["x"] is None:
             args["x"] = []
-        return (lambda: sim.run(0.0, callbacks=[Gauges(sim, args.pop("x"), **args)])), {
-            "x", "gauges", name, "callbacks"}
+        def run():
+            sim.run(1e-3, max_steps=0, callbacks=[Gauges(sim, args.pop("x"), **args)])
+        return run, {"x", "gauges", name, "callbacks"}
     if kind == "snapshots":
         cls = pick([Snapshots, MassBalanceLog])
         name = pick(["every", "at"])
         value = pick(BAD_EVERY if name == "every" else BAD_AT)
-        return (lambda: sim.run(0.0, callbacks=[cls(**{name: value})])), {name, "callbacks"}
+        return (lambda: sim.run(1e-3, max_steps=0, callbacks=[cls(**{name: value})])), {name, "callbacks"}
     bad = [pick(["bogus", "", "h", "T", 1, None, b"t"]) for _ in range(int(rng.integers(1, 3)))]
     return (lambda: ens.scalars(*(["t"] + bad if rng.random() < 0.5 else bad))), {"scalars"}
 
@@ -692,6 +708,10 @@ API_FOUND = [
                                      "your own object, got an array of shape (50,)"),
     (dict(source=np.full(50, NAN)), "source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got "
                                     "an array of shape (50,)"),
+    (dict(specialize=("wall", {"discharge": 1.0})),       # was "unhashable type: 'dict'"
+     "specialize must name only ['flat', 'wet', 'fixed_dt'], got ('wall', {'discharge': 1.0})"),
+    (dict(rain={1: 0.0, "a": 1.0}),          # was "'<' not supported between 'str' and 'int'"
+     "rain as a table must be {'times': [...], 'rates': [...]}, got keys [1, 'a']"),
 ]
 ENSEMBLE_FOUND = [
     (dict(members=range(10 ** 12)), "members must be at most 4000000 at n=50 (members times "
@@ -701,6 +721,7 @@ ENSEMBLE_FOUND = [
     (dict(shared_dt=np.array([True, False])), "shared_dt must be True or False, got array([ True, False])"),
     (dict(infiltration=np.ones(50)), "member 0: infiltration must be a finite number >= 0 (a rate, "
                                      "m/s), got an array of shape (50,)"),
+    (dict(members=[{1: 0.0, "a": 1.0}]), "member 0: unknown key 1; allowed: "),    # was a TypeError
 ]
 
 
@@ -754,6 +775,14 @@ def test_found_files(tmp_path, capsys, monkeypatch):
     case.write_text(toml_text(seeds("x.csv", "q.csv")[4]))
     with pytest.raises(cases.CaseError, match=re.escape("bc (left): discharge table ")
                        + ".*q.csv: not CSV text near line 2 \\(field larger than field limit"):
+        cases.load(case)
+    # a domain the problem made from its parameters is named as such (was: "domain must be
+    # finite [a, b] with b > a, got [0.0, -1.5]" of a case that gives no domain)
+    case.write_text(toml_text({"description": "x", "problem": "thacker", "n": 50,
+                               "parameters": {"L": -1.5}}))
+    with pytest.raises(cases.CaseError, match=re.escape(
+            "domain must be finite [a, b] with b > a, got [0.0, -1.5] (the domain of problem "
+            "'thacker' from its [parameters]; give domain = [a, b] or change them)")):
         cases.load(case)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["flood.toml", "q.csv", "rec_0.json",
                                                            "rec_1.json", "rec_2.json"]
