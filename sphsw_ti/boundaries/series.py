@@ -16,7 +16,7 @@ import numpy as np
 import taichi as ti
 
 from ..discretization.lattice import SIDES
-from ..validation import is_number, real_array, shown
+from ..validation import finite_number, is_number, real_array, shown
 
 KEYS = ("discharge", "height")
 # table slots of the fields' series tables: side * 2 + (0 discharge, 1 height)
@@ -40,8 +40,9 @@ class TimeSeries:
 
     def __init__(self, key, times=None, values=None, func=None, sample_dt=None, source=""):
         self.key, self.func, self.sample_dt, self.source = key, func, sample_dt, source
-        self.times = None if times is None else np.asarray(times, dtype=np.float64)
-        self.values = None if values is None else np.asarray(values, dtype=np.float64)
+        # numbers only (np.asarray would read "1" and True as 1); parse_value checks the table
+        self.times = None if times is None else real_array("TimeSeries times", times, "numbers")
+        self.values = None if values is None else real_array("TimeSeries values", values, "numbers")
 
     @property
     def is_callable(self):
@@ -141,14 +142,22 @@ def parse_value(side, key, value, *, base=None):
     """A spec's value: a float, or a ``TimeSeries``; ``ValueError`` names the side and key.
     ``base``: the folder a relative CSV path is read from (default the current one)."""
     where = f"bc ({side})"
+    source = ""
     if isinstance(value, TimeSeries):
         value.key = key
-        return value
-    if callable(value):
-        series = TimeSeries(key, func=value)
+        if not value.is_callable:       # its table is checked as rows (t, value) are, below
+            t, v = value.times, value.values
+            if t is None or v is None or t.ndim != 1 or t.shape != v.shape:
+                raise ValueError(f"{where} {key}: a TimeSeries needs func, or times and values "
+                                 f"of one length, got shapes {getattr(t, 'shape', None)} and "
+                                 f"{getattr(v, 'shape', None)}")
+            source, value = value.source, np.column_stack((t, v))
+    if callable(value):         # a function of t, or a TimeSeries of one
+        series = value if isinstance(value, TimeSeries) else TimeSeries(key, func=value)
+        if series.sample_dt is not None:
+            series.sample_dt = finite_number(f"{where} {key} sample_dt", series.sample_dt, low=0.0)
         series.sample(np.zeros(1), f"{where} {key}")     # fails here, before any field exists
         return series
-    source = ""
     if isinstance(value, (str, os.PathLike)):
         path = os.fspath(value)
         if base is not None and not os.path.isabs(path):
