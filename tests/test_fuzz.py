@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 
 import sphsw_ti
+from sphsw_ti import TimeSeries
 from sphsw_ti.cli import commands as cli
 from sphsw_ti.io import cases
 from sphsw_ti.runtime.pool import FieldPool
@@ -537,7 +538,12 @@ def api_bad(rng, n=50):
             {"discharge": np.ones(3)}, {"discharge": [[NAN, 1.0]]}, {"height": [[0.0, 1.0], [0.0, 2.0]]},
             {"discharge": [[0.0, 1.0], [1.0, b"1"]]}, {"height": -1.0, "discharge": 1.0}, {"manning": -1.0},
             {"chezy": 0.0}, {"manning": 0.03, "chezy": 3.0}, {"darcy": np.full(n, INF)},
-            ("wall", {"discharge": "nope.csv"}), ("periodic", "wall"), ({}, {}), ("wall",) * 3]
+            ("wall", {"discharge": "nope.csv"}), ("periodic", "wall"), ({}, {}), ("wall",) * 3,
+            {"discharge": TimeSeries("discharge", times=[1.0, 0.0], values=[1.0, 1.0])},
+            {"height": TimeSeries("height", times=[0.0, 1.0], values=[NAN, 1.0])},
+            {"discharge": TimeSeries("discharge", times=[0.0, 1.0], values=[1.0])},
+            {"discharge": TimeSeries("discharge")},
+            {"height": TimeSeries("height", func=lambda t: 1.0, sample_dt=NAN)}]
     return pool[int(rng.integers(len(pool)))]
 
 
@@ -738,6 +744,28 @@ def test_found_ensemble_inputs(override, message):
     with pytest.raises(ValueError, match="^" + re.escape(message)):
         sphsw_ti.Ensemble([member, {}] if members is None else members, domain=(0.0, 10.0), n=50,
                           order=1, **override)
+
+
+TIMESERIES_FOUND = [     # each was taken as given, unchecked (a NaN or decreasing table ran)
+    (TimeSeries("discharge", times=[1.0, 0.0], values=[1.0, 1.0]),
+     "bc (left) discharge: table times must be strictly increasing, got t=1 then t=0"),
+    (TimeSeries("height", times=[0.0, 1.0], values=[NAN, 1.0]),
+     "bc (left) height table: height is not finite (NaN or Inf) at t=0"),
+    (TimeSeries("discharge", times=[0.0, 1.0], values=[1.0]),
+     "bc (left) discharge: a TimeSeries needs func, or times and values of one length, got "
+     "shapes (2,) and (1,)"),
+    (TimeSeries("height", func=lambda t: 1.0, sample_dt=-1.0),
+     "bc (left) height sample_dt must be > 0.0, got -1.0"),
+]
+
+
+@pytest.mark.parametrize("series, message", TIMESERIES_FOUND)
+def test_found_timeseries(series, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message)):
+        sphsw_ti.Simulation(**{**SIM_BASE, "bc": ({series.key: series}, "wall")})
+    with pytest.raises(ValueError, match=re.escape("TimeSeries times must be numbers, got an "
+                                                   "element '0'")):
+        TimeSeries("discharge", times=["0", "1"], values=[1.0, 1.0])     # was read as 0, 1
 
 
 def test_found_method_inputs(scenes):
