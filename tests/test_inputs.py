@@ -152,3 +152,24 @@ def test_rejected_steps_give_the_same_bits_in_every_loop_and_pair_sweep():
     for st, rejections in runs[1:]:
         assert rejections == runs[0][1] and st["steps"] == runs[0][0]["steps"]
         assert np.array_equal(st["h"], runs[0][0]["h"]) and np.array_equal(st["hu"], runs[0][0]["hu"])
+
+
+def test_a_scene_beyond_the_memory_available_is_refused_before_allocating(monkeypatch, refuse_build):
+    """The API has no --force and no 4 GB limit, but what cannot fit is refused at once, naming
+    what to lower (before: Simulation(n=2e8) allocated ~38 GB, Ensemble([{}] * 1000,
+    n=200_000) took 22 GB of RSS on a 24 GB machine)."""
+    from sphsw_ti.runtime import memory
+    monkeypatch.setattr(memory, "available", lambda: 1e9)
+    with pytest.raises(ValueError, match=r"n=10000000 needs about 1.92 GB of memory, more than "
+                                         r"the 1 GB this machine has available; lower n"):
+        sphsw_ti.Simulation((0.0, 1.0), 10_000_000)
+    with pytest.raises(ValueError, match=r"capacity=100 at n=100000 needs about 1.3 GB .* lower "
+                                         r"the members \(or their capacity\) or n"):
+        sphsw_ti.Ensemble([{}] * 100, n=100_000)
+
+
+def test_an_endless_specialize_iterator_is_refused():
+    import itertools
+    with pytest.raises(ValueError, match="specialize must name at most the 3"):
+        sphsw_ti.Simulation((0.0, 1.0), 50, specialize=itertools.count())
+    assert sphsw_ti.Options(specialize=iter(["wet"])).specialize == ("wet",)

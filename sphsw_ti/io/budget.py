@@ -19,33 +19,17 @@ exceed the memory the machine has available (``available_memory``).
 """
 from __future__ import annotations
 
-import os
+from ..runtime.memory import PARTICLE_BYTES, gigabytes as _gb
+from ..runtime.memory import available as available_memory
 
 MAX_MEMORY = 4e9                 # bytes a run may take unless forced
 MAX_MEMORY_TEXT = "4 GB"
-PARTICLE_BYTES = 192             # per particle, with one output time (173 measured)
-SNAPSHOT_BYTES = 48              # per particle and further output time (45 measured)
 MEMBER_BYTES = 64               # per particle and member: its ensemble fields
+SNAPSHOT_BYTES = 48              # per particle and further output time (45 measured)
 MEMBER_SNAPSHOT_BYTES = 32      # per particle, member and output time: h, hu and their copies
 MEMBER_ROW_BYTES = 4096         # its table row, case and design point
 MAX_GAUGE_SAMPLES = 1_000_000    # records x gauges of one run
 GAUGE_RECORD_BYTES = 432         # a record's tuple and its three arrays, plus 8 a gauge each
-
-
-def available_memory() -> float:
-    """Bytes the machine can give without swapping: ``MemAvailable`` of ``/proc/meminfo``,
-    else the physical memory (``os.sysconf``), else infinity where neither is known."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024.0
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):
-        return float("inf")
 
 
 def run_bytes(n: int, snapshots: int = 1) -> float:
@@ -59,10 +43,6 @@ def sweep_bytes(members: int, n: int, snapshots: int, gauge_samples: float = 0.0
     per = (n * (MEMBER_BYTES + MEMBER_SNAPSHOT_BYTES * snapshots) + MEMBER_ROW_BYTES
            + 32.0 * gauge_samples)
     return float(members) * per
-
-
-def _gb(b: float) -> str:
-    return f"{b / 1e9:.3g} GB"
 
 
 def check_memory(what: str, need: float, *, force: bool = False, hint: str = ""):

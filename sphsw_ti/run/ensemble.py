@@ -33,7 +33,7 @@ import taichi as ti
 from ..boundaries.series import SLOT
 from ..boundaries.specs import EVENTS
 from ..discretization.lattice import MAX_PARTICLES, MAX_PARTICLES_TEXT, SIDES, UniformLattice
-from ..runtime import backend, shims
+from ..runtime import backend, memory, shims
 from ..runtime.fields import RUN_SCALARS, RUN_STATE, scalar_type
 from ..runtime.pool import FieldPool
 from ..sources.terms import SourceFields
@@ -349,6 +349,9 @@ class Ensemble:
         if capacity * lattice.n > MAX_PARTICLES:
             raise ValueError(f"capacity * n must be <= {MAX_PARTICLES_TEXT} (members times "
                              f"particles), got {capacity} * {lattice.n}")
+        memory.check_fits(f"capacity={capacity} at n={lattice.n}",
+                          lattice.n * (memory.PARTICLE_BYTES + capacity * memory.MEMBER_PARTICLE_BYTES),
+                          hint="the members (or their capacity) or n")
         if not isinstance(shared_dt, (bool, np.bool_)):
             raise ValueError(f"shared_dt must be True or False, got {shown(shared_dt)}")
         if shared_dt and options.dt is not None:

@@ -11,6 +11,7 @@ Options hold names (or the user's own objects): ``flux``, ``kernel``, ``limiter`
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import numbers
 from dataclasses import dataclass, field, fields
 
@@ -62,7 +63,13 @@ def _specializations(specialize):
     if isinstance(specialize, str) or not hasattr(specialize, "__iter__"):
         raise ValueError(f"specialize must be True, False or a collection of {list(SPECIALIZATIONS)}, "
                          f"got {shown(specialize)}")
-    names = list(specialize)
+    if hasattr(specialize, "__len__"):
+        names = list(specialize)
+    else:       # an iterator: one more name than exist is taken, so an endless one is refused
+        names = list(itertools.islice(specialize, len(SPECIALIZATIONS) + 1))
+        if len(names) > len(SPECIALIZATIONS):
+            raise ValueError(f"specialize must name at most the {len(SPECIALIZATIONS)} of "
+                             f"{list(SPECIALIZATIONS)}, got an iterator of more")
     if not all(isinstance(s, str) for s in names):        # set() of a dict raises TypeError
         raise ValueError(f"specialize must name only {list(SPECIALIZATIONS)}, got {shown(specialize)}")
     unknown = set(names) - set(SPECIALIZATIONS)

@@ -16,7 +16,7 @@ import taichi as ti
 from ..boundaries.series import SERIES_WINDOW, CallableWindow, table_rows, write_tables
 from ..boundaries.specs import EVENTS
 from ..discretization.lattice import SIDES, UniformLattice
-from ..runtime import backend
+from ..runtime import backend, memory
 from ..runtime.crossover import loop_for
 from ..runtime.pool import POOL
 from ..validation import finite_number, integer, magnitude_limit, profile, shown
@@ -83,6 +83,7 @@ class Simulation:
         # ---- validate everything before touching Taichi: nothing is half-built on error
         options = merge_options(options, option_values)
         lattice = UniformLattice.build(domain, n, options.kernel, options.kappa, options.order)
+        memory.check_fits(f"n={lattice.n}", lattice.n * memory.PARTICLE_BYTES, hint="n")
         scene = Scene.build(lattice, options, topography=topography, h0=h0, hu0=hu0, bc=bc,
                             source=source, friction=friction, rain=rain,
                             infiltration=infiltration, bc_base=bc_base)
