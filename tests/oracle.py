@@ -318,8 +318,10 @@ def rates(s: Scheme, h, hu, Z):
         F_H, F_q = flux(s.flux, HL, uL, HR, uR, g)
         F_H = np.where(bank, 0.0, F_H)
         F_q = np.where(bank, 0.5 * g * HL * HL, F_q)
-        up_X = np.where(F_H < 0.0, XR, XL)
-        up_H = np.where(F_H < 0.0, HR, HL)
+        # upwind; where F^H = 0 the member of the smaller (X, H) (mirror symmetric)
+        right_up = (F_H < 0.0) | ((F_H == 0.0) & ((XR < XL) | ((XR == XL) & (HR < HL))))
+        up_X = np.where(right_up, XR, XL)
+        up_H = np.where(right_up, HR, HL)
         if s.x_ratio is not None:   # the pair fraction bound over tall bottoms
             z_top = np.maximum(HL * (1.0 - XL), HR * (1.0 - XR))
             with np.errstate(divide="ignore", invalid="ignore"):

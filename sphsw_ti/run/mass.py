@@ -11,8 +11,8 @@ from ..discretization.lattice import SIDES
 def terms_of(scalars, dx: float, *, added: float, clipped: float, volumes: dict) -> dict:
     """The booked terms from a scene's run scalars (``scalars(name) -> float``: the fields'
     ``bc_in_*``, ``bc_out_*``, sums of ``h``: times ``dx``), the water added by hand, the
-    clipped water (``h < 0`` set to 0: 0 under the CFL bound; summed over stages without their
-    weights, so only approximately booked) and the source volumes."""
+    clipped water (``h < 0`` set to 0: each stage's weighted by its share of the step's end
+    state, a rejected attempt's not at all, so booked exactly) and the source volumes."""
     terms = {}
     for side in SIDES:
         terms[f"inflow_{side}"] = float(scalars(f"bc_in_{side}")) * dx

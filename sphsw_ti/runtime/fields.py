@@ -69,7 +69,7 @@ BC_FLUX = tuple(f"bc_{d}_{side}{c}" for side in SIDES for d in ("in", "out") for
 RUN_STATE = {
     "t": "f64", "dt": "f64",            # time, and the step being taken
     "lam": "real",                      # largest wave speed seen by the last stage
-    "steps": "i64", "clipped_mass": "f64",   # accepted steps; sum of -h clipped to 0
+    "steps": "i64", "clipped_mass": "f64",   # accepted steps; -h clipped to 0 (booked exactly)
     "rejections": "i64", "retries": "i32",   # attempts thrown away; consecutive ones
     "dt_retry": "f64",                  # the next dt to try after a rejection
     # the far field of a transmissive end (Simulation.far_field); what a spec could not impose
@@ -79,7 +79,10 @@ RUN_STATE = {
 # Flags of the step in progress, zeroed with the run state but not saved.
 FLAGS = {"rejected": "i32",             # the attempt in progress is rejected (-1: armed)
          "dried": "i32",                # a wet-only scene's particle fell to the shore depth
-         "series_stall": "i32"}         # a step would leave a callable series' sampled window
+         "series_stall": "i32",         # a step would leave a callable series' sampled window
+         # -h clipped to 0 by the stage in progress, and by the attempt so far weighted by the
+         # share of each stage's state that reaches the step's end (Stepper._book_clip)
+         "clipped_stage": "f64", "clipped_attempt": "f64"}
 # The scene's settings and data-derived constants (SceneValue reads them in kernels).
 SETTINGS = {"count": "i32",             # particles in use (of the tree's size)
             # what follows from the pair coefficients (lattice_constants in run/solver.py)

@@ -3,7 +3,8 @@ round-off (``docs/scheme.md`` §2, ``docs/scheme_notes.md``).
 
 For a pair ``(L, R)``, ``x_L < x_R``, ``R = L + k``, with free surfaces ``H = h + Z`` and
 fractions ``X = h / H``, a two-point flux ``F`` of the flat system gives ``(F^H, F^Hu)``; the
-upwind side of ``F^H`` gives ``X_LR`` and ``H_LR``. With the lattice pair coefficients ``c_k``
+upwind side of ``F^H`` (where ``F^H = 0``: the member of the smaller ``(X, H)``, so a mirror
+image picks the mirror member) gives ``X_LR`` and ``H_LR``. With the lattice pair coefficients ``c_k``
 and ``A[f]_i = sum_k c_k (f_{i,i+k} - f_{i-k,i})`` the rates are
 
     dh_i/dt  = - A[X F^H]_i
@@ -167,8 +168,11 @@ class RestBalance(PairScheme):
         if ti.static(self.flat):
             out = self.Pair.type(mass=F_H, momentum=F_q)
         else:
-            X, H = X_L, H_L             # upwind by the sign of F^H
-            if F_H < 0.0:
+            # upwind by the sign of F^H; where nothing flows (F^H = 0, also -0) the member of
+            # the smaller (X, H), not always L: a mirror image must pick the mirror member (an
+            # L-biased tie next to a thin film on a spike made h asymmetric by 7.6e-4 in a step)
+            X, H = X_L, H_L
+            if F_H < 0.0 or (F_H == 0.0 and (X_R < X_L or (X_R == X_L and H_R < H_L))):
                 X, H = X_R, H_R
             # The pair fraction is bounded by x_ratio times the upwind member's fraction above
             # the pair's higher bottom z_top (docs/tall_topography.md): a deep upwind member's X

@@ -53,6 +53,11 @@ class Stepper:
                                    has_series=ghosts.has_series, predicted=self.predicted)
         # each stage's input time, as a fraction of dt
         self.stage_times = list(stage_times(self.stage_weights))
+        # the share of stage s's state in the step's end state, prod_{r > s} (1 - a_r): the
+        # weight of the water its clip adds (integrators.py's blend is linear)
+        self.clip_weights = [1.0] * len(self.stage_weights)
+        for s in range(len(self.stage_weights) - 2, -1, -1):
+            self.clip_weights[s] = self.clip_weights[s + 1] * (1.0 - self.stage_weights[s + 1])
         if self.predicted:
             # MUSCL–Hancock's pairs read states at t + dt/2: an open end's ghosts are its
             # boundary state then, not predicted (a wall's or a period's mirror the predicted
@@ -102,6 +107,14 @@ class Stepper:
             dst_hu[i] = self.fields.hu[i]
 
     @ti.func
+    def _book_clip(self, weight: ti.template()):
+        """After a stage: its clipped water into the attempt's, weighted by ``weight``
+        (``clip_weights``); the attempt's is booked in ``clipped_mass`` when it is accepted."""
+        fld = self.fields
+        fld.clipped_attempt[None] += ti.static(weight) * fld.clipped_stage[None]
+        fld.clipped_stage[None] = 0.0
+
+    @ti.func
     def _one_step(self, t_end):
         """One attempt at a time step of at most ``t_end - t``; lands exactly on ``t_end``."""
         fld = self.fields
@@ -110,6 +123,7 @@ class Stepper:
         inflow = self.booking.start()    # the mass entering each end in this step, stage-weighted
         stages = ti.static(len(self.stage_weights))
         can_reject, f = self.control.arm(adaptive)
+        fld.clipped_attempt[None] = 0.0
         for s in ti.static(range(stages)):
             src, dst, in_place, track = ti.static(self.stage_plan[s])
             if ti.static(stages > 1 and s == stages - 1 and not self.fixed_step):
@@ -129,6 +143,7 @@ class Stepper:
                                 in_place, f)
             if ti.static(self.has_sources):
                 self.sources.end_stage(s)
+            self._book_clip(self.clip_weights[s])
             if ti.static(s < stages - 1 and not self.fixed_step):
                 self.control.check_stage(dt, lam, can_reject)
         if ti.static(self.predicted):
@@ -140,6 +155,7 @@ class Stepper:
             if fld.rejected[None] == 0:
                 self._copy_back(fld.buffers[0][0], fld.buffers[0][1])
         if self.control.conclude(dt, finishing, stall, t_end) == 1:
+            fld.clipped_mass[None] += fld.clipped_attempt[None]    # a rejected attempt's: undone
             if ti.static(self.has_sources):
                 self.sources.commit()
             if ti.static(self.ghosts.open):

@@ -9,7 +9,8 @@ from ..runtime.fields import SceneValue
 
 @ti.data_oriented
 class StageUpdate:
-    """The stage at one particle: blend, clip ``h < 0`` (a diagnostic sum), new wave speed."""
+    """The stage at one particle: blend, clip ``h < 0`` (summed in ``clipped_stage``, booked by
+    the stepper), new wave speed."""
 
     count = SceneValue()      # particles in use
 
@@ -77,9 +78,9 @@ class StageUpdate:
                         and fld.rejected[None] != 0):
                     fld.rejected[None] = 1
                 elif h_new < 0.0:
-                    ti.atomic_add(fld.clipped_mass[None], -h_new)
+                    ti.atomic_add(fld.clipped_stage[None], -h_new)
             elif h_new < 0.0:
-                ti.atomic_add(fld.clipped_mass[None], -h_new)
+                ti.atomic_add(fld.clipped_stage[None], -h_new)
             h_new = ti.cast(0.0, self.real)
             hu_new = ti.cast(0.0, self.real)
         dst_h[i] = h_new
