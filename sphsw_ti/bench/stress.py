@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from ..io import cases
+from ..run.options import CFL_MAX
 from ..run.simulation import Simulation
 
 MASS_TOL = 1e-12          # relative: what mass may change beyond the clipped mass (f64)
@@ -97,6 +98,7 @@ def cfl_sweep(integrator, order=None, *, scenes=None, cfls=CFLS, flux="hll"):
     the largest stable CFL is the largest value with every smaller swept value stable in
     every scene."""
     scenes = scenes or cfl_scenes()
+    cfls = tuple(c for c in cfls if c <= CFL_MAX.get(integrator, 1.0))   # refused above
     runs = []
     for name, (kw, t_end) in scenes.items():
         kw = dict(kw)

@@ -32,6 +32,21 @@ DTYPES = ("f64", "f32")
 LOOPS = ("auto", "serial", "parallel")
 # What a scene may have compiled away (``specialize``); each gives the same bits as the general path.
 SPECIALIZATIONS = ("flat", "wet", "fixed_dt")
+# The largest cfl an integrator keeps a lake at rest over a bump with (1e4 steps): MUSCL–Hancock
+# at cfl 1.0 grows |H - H0| to 2.2e-3, at 0.99 it stays at round-off; the others run to 1.
+CFL_MAX = {"hancock": 0.99}
+
+
+def check_cfl(cfl, integrator: str) -> float:
+    """``cfl`` in ``(0, CFL_MAX[integrator]]`` (1 where not listed), else a ``ValueError``."""
+    cfl = finite_number("cfl", cfl, low=0.0, high=1.0)
+    high = CFL_MAX.get(integrator, 1.0)
+    if cfl > high:
+        raise ValueError(f"cfl = {cfl:g} is above {high:g}, the largest {integrator!r} keeps a "
+                         f"lake at rest with (cfl must be in (0, {high:g}] for it)")
+    return cfl
+
+
 # Options renamed since they were first released: the old name is refused with the new one.
 RENAMED = {"shore_walls": "banks", "sweep": "assembly"}
 
@@ -168,7 +183,7 @@ class Options:
         if self.integrator in PREDICTED and self.order != 2:
             raise ValueError(f"integrator={self.integrator!r} needs order=2 (its predictor uses "
                              f"the limited slopes), got order={self.order}")
-        put("cfl", finite_number("cfl", self.cfl, low=0.0, high=1.0))
+        put("cfl", check_cfl(self.cfl, self.integrator))
         if self.dt is not None:
             put("dt", finite_number("dt", self.dt, low=0.0))
         put("max_retries", integer("max_retries", self.max_retries, low=0, high=1 << 20))

@@ -20,7 +20,7 @@ from ..discretization.lattice import SIDES, UniformLattice
 from ..scheme.base import depth_thresholds
 from ..sources import specs as source_specs
 from ..validation import magnitude_limit, profile, shown
-from .options import Options, unknown_option
+from .options import Options, check_cfl, unknown_option
 from .solver import Choices, continues_ghosts
 
 # A scene starts as "cannot dry" (no wet/dry branches) when its shallowest particle holds at least
@@ -118,7 +118,9 @@ class Scene:
                                 infiltration=infiltration, limit=limit)
         if source is not None and not callable(source):
             raise ValueError(f"source must be a ti.func (i, h, u, H) -> (dh/dt, dhu/dt), got {shown(source)}")
-        return cls(lattice, options, Z, h, hu, (left, right), series, sources, source)
+        scene = cls(lattice, options, Z, h, hu, (left, right), series, sources, source)
+        check_cfl(options.cfl, scene.integrator)          # integrator="auto" decided here
+        return scene
 
     # ------------------------------------------------------------------ what follows
     @property
@@ -136,8 +138,20 @@ class Scene:
         initial state)."""
         return self.options.integrator_for(self.starts_wet)
 
+    def emerged(self) -> bool:
+        """A dry particle whose bed stands at or above a wet neighbour's free surface."""
+        H = self.Z + self.h
+        dry, wet = self.h <= 0.0, self.h > 0.0
+        return bool(np.any(dry[1:] & wet[:-1] & (self.Z[1:] >= H[:-1]))
+                    or np.any(dry[:-1] & wet[1:] & (self.Z[:-1] >= H[1:])))
+
     def warn_unstable(self, stacklevel=3):
-        """A warning where the options are known to be unstable on every scene."""
+        """A warning where the options are known to be unstable on every scene, or (``banks=False``)
+        not to keep this one's lake at rest."""
+        if not self.options.banks and self.emerged():
+            warnings.warn("banks=False on a scene with emerged bed: without dry banks the "
+                          "shoreline pairs move a lake at rest (by 0.29 in h next to an emerged "
+                          "bump); use banks=True", RuntimeWarning, stacklevel=stacklevel)
         if self.options.order == 2 and self.integrator == "euler":
             warnings.warn("order=2 with integrator='euler' is linearly unstable: on a lake at "
                           "rest 1e-10 noise grows to |hu| ~ 1 in 3000 steps at cfl 0.9 (5e-2 at "
@@ -175,7 +189,11 @@ class Scene:
         wet = "wet" in allowed and self.starts_wet
         if wet and float(self.h.min()) <= self.thresholds(real)["shore_depth"]:
             wet = False
-        return {"flat": "flat" in allowed and bool(np.all(self.Z == self.Z[0])), "wet": wet,
+        # the moving balance's order 2 reconstructs (q, E) along the pair, not the rest
+        # balance's (H, u): its flat bed has no compiled-away path of the same bits
+        flat = (bool(np.all(self.Z == self.Z[0]))
+                and not (self.options.balance == "moving" and self.options.order == 2))
+        return {"flat": "flat" in allowed and flat, "wet": wet,
                 "fixed_step": "fixed_dt" in allowed and self.options.dt is not None}
 
     def choices(self, assembly: str, real, *, per_member=False, **flags) -> Choices:

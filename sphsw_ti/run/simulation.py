@@ -22,6 +22,7 @@ from ..runtime.pool import POOL
 from ..validation import finite_number, integer, magnitude_limit, profile, shown
 from . import mass as mass_book
 from .callbacks import stops_of
+from .options import check_cfl
 from .scene import Scene, merge_options
 from .solver import build, fields_shape, lattice_constants
 
@@ -250,7 +251,7 @@ class Simulation:
 
     @cfl.setter
     def cfl(self, value):
-        self._fields.cfl[None] = finite_number("cfl", value, low=0.0, high=1.0)
+        self._fields.cfl[None] = check_cfl(value, self.scene.integrator)
 
     @property
     def max_retries(self) -> int:

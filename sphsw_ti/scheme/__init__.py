@@ -9,6 +9,7 @@ BALANCES = {"rest": RestBalance, "moving": MovingBalance}
 def pair_scheme(choices, fields):
     """The pair scheme of the solver's compile-time ``choices`` (``Choices``, ``run/solver.py``) on
     ``fields``: the balance it names; on a flat bed the rest balance's flat path for every
-    balance (the moving balance's reconstruction is the identity there)."""
+    balance (at order 1 the moving balance's reconstruction is the identity there; at order 2
+    it is not, and ``Scene.flags`` never compiles ``flat`` for it)."""
     balance = "rest" if choices.flat else choices.balance
     return BALANCES[balance](choices, fields)
