@@ -19,10 +19,6 @@ from . import limiters
 from .base import PairScheme
 from .records import Record
 
-# order 2: a reconstructed state's wave speed may exceed the faster member's by this fraction
-# (round-off of the steady-state solve); beyond it the pair is hydrostatic (MovingBalance.pair)
-SPEED_SLACK = 1e-12
-
 
 @ti.data_oriented
 class MovingBalance(PairScheme):
@@ -307,16 +303,6 @@ class MovingBalance(PairScheme):
                         vs_L = qt_L / hs_L
                     if hs_R > 0.0:
                         vs_R = qt_R / hs_R
-                    if ti.static(self.order == 2):
-                        # positivity: order 2's midpoint states may be far thinner than their
-                        # member (u~ = q~ / h~); the flux's states no faster than the faster
-                        # member keep the step's bound (lambda of the particles) for them. A
-                        # steady state through the pair passes: its U* lie between the members.
-                        fastest = ti.max(ti.abs(u_L) + state_L.c, ti.abs(u_R) + state_R.c)
-                        if (ti.max(ti.abs(vs_L) + ti.sqrt(g * hs_L),
-                                   ti.abs(vs_R) + ti.sqrt(g * hs_R))
-                                > (1.0 + self.real(SPEED_SLACK)) * fastest):
-                            ok = 0
                 if ok == 0:
                     wb = 0          # no steady state through the pair: hydrostatic, dissipative
                 else:
