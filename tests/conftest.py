@@ -35,4 +35,6 @@ def refuse_build(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the solver must not be built from invalid input")
     monkeypatch.setattr(solver, "Solver", refuse)
-    monkeypatch.setattr(pool.POOL, "acquire", refuse)
+    # on the class: undoing a patch of the instance leaves the method as an instance attribute,
+    # which would hide every later patch of FieldPool.acquire (test_fuzz's)
+    monkeypatch.setattr(pool.FieldPool, "acquire", refuse)

@@ -86,9 +86,9 @@ def test_specialized_members_match_single_runs():
 
 
 def test_bad_member_is_named_before_any_field(monkeypatch):
-    def refuse(**shape):
+    def refuse(*args, **shape):
         raise AssertionError("no ensemble lattice may be built from invalid members")
-    monkeypatch.setattr(ensemble.POOL, "acquire", refuse)
+    monkeypatch.setattr(type(ensemble.POOL), "acquire", refuse)
     with pytest.raises(ValueError, match=r"member 1: h0 must be >= 0"):
         Ensemble([dict(h0=1.0), dict(h0=-1.0)], n=N)
     with pytest.raises(ValueError, match=r"member 0: unknown key 'hh0'"):

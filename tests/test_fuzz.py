@@ -171,7 +171,7 @@ def mutate_case(rng, data: dict) -> list:
                 data["gauges"] = {"x": [1.0]}
             values = HUGE[path]
             _parent(data, path)[path[-1]] = values[int(rng.integers(len(values)))]
-            if path == ("output_times",):       # 100 states of 1e6 particles: 4.9 GB
+            if path == ("output_times",):       # 100 states of 1e6 particles: 5 GB
                 data.update(n=1_000_000, t_end=0.1)
                 touched.append(("n",))
         else:       # a table where a value goes, or a value where a table goes

@@ -71,7 +71,7 @@ def test_an_ensemble_refuses_each_bad_input_as_a_simulation_does(override, messa
     """The same input and the same error through Simulation and through an Ensemble member
     (whose scene keys are named with the member): one validation for both (run.scene)."""
     from sphsw_ti.run import ensemble
-    monkeypatch.setattr(ensemble.POOL, "acquire", lambda **shape: (_ for _ in ()).throw(
+    monkeypatch.setattr(type(ensemble.POOL), "acquire", lambda *args, **shape: (_ for _ in ()).throw(
         AssertionError("no ensemble fields may be built from invalid input")))
     member = {k: v for k, v in override.items() if k in SCENE_KEYS}
     shared = {k: v for k, v in override.items() if k not in SCENE_KEYS}
@@ -160,7 +160,7 @@ def test_a_scene_beyond_the_memory_available_is_refused_before_allocating(monkey
     n=200_000) took 22 GB of RSS on a 24 GB machine)."""
     from sphsw_ti.runtime import memory
     monkeypatch.setattr(memory, "available", lambda: 1e9)
-    with pytest.raises(ValueError, match=r"n=10000000 needs about 1.92 GB of memory, more than "
+    with pytest.raises(ValueError, match=r"n=10000000 needs about 2.24 GB of memory, more than "
                                          r"the 1 GB this machine has available; lower n"):
         sphsw_ti.Simulation((0.0, 1.0), 10_000_000)
     with pytest.raises(ValueError, match=r"capacity=100 at n=100000 needs about 1.3 GB .* lower "

@@ -94,8 +94,8 @@ def write_case(folder, name, text):
      "--frames 100000000 is over the limit of 1000000 frames (with --force)"),
     (["run", "huge", "n = 1000000000\nt_end = 1.0\n"], "n must be in [6, 2e8]"),
     (["run", "big", "n = 30000000\nt_end = 1.0\n"],
-     "n=30000000 with 1 output time needs about 5.76 GB of memory; the limit is 4 GB"),
-    (["run", "stoker", "--n", "200000000"], "n=200000000 with 3 output times needs about 57.6 GB of memory, more than the"),
+     "n=30000000 with 1 output time needs about 6.72 GB of memory; the limit is 4 GB"),
+    (["run", "stoker", "--n", "200000000"], "n=200000000 with 3 output times needs about 64 GB of memory, more than the"),
     (["run", "gauged", "n = 400\nt_end = 3.0\n[gauges]\nx = [10.0, 20.0]\nevery = 1e-9\n"],
      "[gauges] every gives about 3e+09 records x 2 gauges = 6e+09 samples; the limit is 1e+06"),
 ])
@@ -103,7 +103,7 @@ def write_case(folder, name, text):
 def test_absurd_sizes_are_refused_at_once_in_one_line(tmp_path, args, text):
     if args[1] in ("huge", "big", "gauged"):
         args = [args[0], write_case(tmp_path, args[1], args[2])]
-    if "57.6 GB" in text and budget.available_memory() > 57.6e9:
+    if "64 GB" in text and budget.available_memory() > 64e9:
         pytest.skip("this machine has the memory for n = 2e8")
     rc, out, err, rss, wall = measured([*args, "--out", "o"], tmp_path)
     assert rc == 2 and one_line(err) and text in err, err

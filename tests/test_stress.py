@@ -37,9 +37,10 @@ def test_cfl_sweep(integrator, order):
     assert sweep["largest_stable_cfl"] >= 0.9, sweep["first_failure"]
 
 
-# 2e4 steps: measured |H - H0| 4.4e-16 (wet) / 1.6e-15 (emerged), |hu| 3.5e-15 / 6.5e-16,
-# mass drift 0 / 1.4e-16 (2026-12-13); the bounds were 1e-10, now about 10x the measured
-LAKE_SURFACE, LAKE_HU, LAKE_MASS = 2e-14, 4e-14, 2e-15
+# 2e4 steps, measured |H - H0| 4.4e-16 (wet) / 3.4e-15 (emerged), |hu| 3.5e-15 / 1.2e-15,
+# mass drift 0 / 2.3e-15 (the emerged lake's drift was 2.9e-16 before the mirror-symmetric
+# upwind tie of scheme/rest.py); the bounds are about 10x the measured
+LAKE_SURFACE, LAKE_HU, LAKE_MASS = 4e-14, 4e-14, 2e-14
 
 
 def test_lake_at_rest_wet_fast():

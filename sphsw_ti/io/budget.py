@@ -2,9 +2,10 @@
 particles imply, and the gauge samples a run records.
 
 Memory of a run (``run_bytes``), measured with ``/usr/bin/time -v`` on ``sphsw run`` of a
-dam break at n = 2e6 (f64, MUSCL–Hancock): 506 MB peak with one output time, 864 MB with five,
-against 159 MB at n = 400 (Python, numpy and Taichi themselves). That is about 173 bytes a
-particle with one output time and 45 more for each further one: the lattice, the bed and the
+dam break (f64, MUSCL–Hancock): at n = 1e6 with two output times 371 MB peak against 142 MB at
+n = 1000 (Python, numpy and Taichi themselves), and at n = 2e6 864 MB with five output times
+against 506 MB with one. That is about 190 bytes a particle with one output time and 45 more for
+each further one: the lattice, the bed and the
 initial state on the host (with the temporaries of checking them), the Taichi fields
 (``h, hu, Z`` and the stage buffers) and, per output time, the snapshot ``x, Z, h, hu`` and its
 copy in the results file. ``PARTICLE_BYTES`` and ``SNAPSHOT_BYTES`` round these up.

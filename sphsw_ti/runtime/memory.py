@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-PARTICLE_BYTES = 192             # per particle, with one output time (173 measured)
+PARTICLE_BYTES = 224             # per particle, with one output time (190 measured)
 MEMBER_PARTICLE_BYTES = 128      # per particle and member of an Ensemble (116 measured)
 
 
