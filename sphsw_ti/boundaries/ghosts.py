@@ -115,9 +115,11 @@ def _depth(h_e, c_e, c_g, g):
 
 
 @ti.func
-def open_ghost(kind: ti.template(), n_s: ti.template(), h_e, hu_e, q, hb, h_ref, hu_ref, g, dry):
+def open_ghost(kind: ti.template(), n_s: ti.template(), h_e, hu_e, q, hb, h_ref, hu_ref, g, dry,
+               s_Z):
     """``(h_g, hu_g, events, at_end)`` of an open side (``n_s`` its outward normal) from the edge
-    state ``(h_e, hu_e)``; ``q``, ``hb`` the spec's values, ``(h_ref, hu_ref)`` the far field;
+    state ``(h_e, hu_e)``; ``q``, ``hb`` the spec's values, ``(h_ref, hu_ref)`` the far field,
+    ``s_Z`` the continued bed's rise from the edge particle to its first ghost (0 at order 1);
     ``at_end`` is 0 where ``h_g`` comes from the edge state, 1 where it is the imposed ``h_b``
     (the depth at the end itself, half a spacing beyond the edge particle), 2 where the whole
     state is imposed (a supercritical inflow) onto an edge that is not a supercritical inflow
@@ -191,9 +193,12 @@ def open_ghost(kind: ti.template(), n_s: ti.template(), h_e, hu_e, q, hb, h_ref,
                         else:
                             ev |= 8
                     if use_h == 1:
+                        # h_b lies over the end's bed, Z_e + s_Z / 2: the outgoing invariant
+                        # compares it with the edge's surface over that bed (at rest c_x = c_b)
+                        c_x = ti.sqrt(g * ti.max(h_e - half(s_Z), 0))
                         c_b = ti.sqrt(g * hb)
                         h_g = hb
-                        hu_g = n_s * hb * (un + 2 * (c_e - c_b))
+                        hu_g = n_s * hb * (un + 2 * (c_x - c_b))
                         at_end = 1
                     else:                       # q with the depth from w_o = qn/h + 2 c
                         qn = n_s * q
@@ -226,17 +231,18 @@ def fill_side(h: ti.template(), hu: ti.template(), Z: ti.template(), n, G: ti.te
     h_o = h[edge]
     hu_o = hu[edge]
     at_end = 0
+    s_Z = h_o * 0
+    if ti.static(spec.kind in OPEN and extend):
+        s_Z = Z[-1 if ti.static(side < 0) else n] - Z[edge]
     if ti.static(spec.kind in OPEN):
         ev = 0
         h_o, hu_o, ev, at_end = open_ghost(spec.kind, side, h[edge], hu[edge], q, hb,
-                                           ref_h, ref_hu, g, dry)
+                                           ref_h, ref_hu, g, dry, s_Z)
         if ev != 0:
             events[None] |= ev
     dH = h_o * 0
     dhu = h_o * 0
-    s_Z = h_o * 0
     if ti.static(spec.kind in OPEN and extend):
-        s_Z = Z[-1 if ti.static(side < 0) else n] - Z[edge]
         dH, dhu = _ghost_slopes(h, hu, Z, edge, -side, h_o, hu_o, at_end, s_Z, dry)
     ti.loop_config(serialize=True)
     for m in range(G):
