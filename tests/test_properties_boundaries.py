@@ -2,6 +2,8 @@
 
 1. The lake at rest stays at rest (1e-12) at every end kind, order, balance and specialization,
    with ``{"height": H0 - Z_end}`` over the bed the scheme continues to the end.
+2. ``specialize=True`` gives the general path's bits, also where a continued ghost dries.
+3. A fast thin film leaving under quadratic friction stays finite and ``h >= 0``.
 
 (Item 4, the mass booked through a Rusanov / SSP-RK3 supercritical inflow, is not here: 46
 random and targeted inflows onto dry, film and lake beds closed the balance to 1.6e-14 before
@@ -80,3 +82,59 @@ def test_the_lake_at_rest_stays_at_rest_at_every_end():
             assert st["steps"] == 150 and dev <= 1e-12, (ends, order, balance, specialize, dev)
             worst = max(worst, dev)
     print(f"lake at rest: worst max(|H - H0|, |hu|) {worst:.2e}")
+
+
+def _same_bits(a, b):
+    sa, sb = a.state(), b.state()
+    return sa["steps"] == sb["steps"] and np.array_equal(sa["h"], sb["h"]) \
+        and np.array_equal(sa["hu"], sb["hu"])
+
+
+def test_specialized_and_general_paths_give_the_same_bits_at_steep_open_ends():
+    """A bed rising steeply into a height end below the lake (order 2 continues the bed: the
+    ghosts dry) and a random end on the other side; ``wet`` is compiled (the scene starts wet)."""
+    rng = np.random.default_rng(2025)
+    other = str(rng.choice(["wall", "transmissive", "discharge0"]))
+    for _ in range(3):
+        rise = rng.uniform(0.2, 0.4)             # bed rise per spacing over the last particles
+        m = int(rng.integers(4, 10))
+        Z = np.zeros(N)
+        Z[-m:] = rise * np.arange(1, m + 1)
+        h_e = rng.uniform(0.3, 0.7)
+        H0 = Z[-1] + h_e
+        h_b = (h_e - 0.5 * rise) * rng.uniform(0.2, 0.8)       # an outflow: the ghosts dry
+        bc = (_spec(other, 0.0), {"height": _table(h_b)})
+        sims = [sphsw_ti.Simulation((0.0, L), N, topography=Z, h0=H0 - Z, bc=bc,
+                                    specialize=sp) for sp in (True, False)]
+        assert "wet" in sims[0].specialized and "wet" not in sims[1].specialized
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            for sim in sims:
+                sim.run(0.4)
+        diff = np.max(np.abs(sims[0].state()["h"] - sims[1].state()["h"]))
+        assert _same_bits(*sims), (other, rise, m, H0, h_b, diff)
+
+
+def test_a_fast_thin_film_leaves_under_friction_finite_and_nonnegative():
+    """Depth 1e-8 .. 1e-3, Froude up to 20 towards a random open end, a random quadratic law
+    and coefficient, order 1 and 2; the default specializations (a uniform film compiles
+    ``wet``)."""
+    rng = np.random.default_rng(7)
+    coefficient = {"manning": (0.01, 0.08), "chezy": (10.0, 80.0), "darcy": (0.01, 0.2)}
+    for i, end in enumerate(rng.permutation(["transmissive", "height", "discharge",
+                                             "discharge+height"])):
+        law, order = str(rng.choice(sorted(coefficient))), 1 + i % 2
+        for h in 10 ** rng.uniform([-8, -6, -4], [-6, -4, -3]):     # one film a band
+            u = rng.uniform(2.0, 20.0) * np.sqrt(G_ * h)
+            spec = {"transmissive": "transmissive", "height": {"height": _table(h)},
+                    "discharge": {"discharge": _table(h * u)},
+                    "discharge+height": {"discharge": _table(h * u), "height": _table(h)}}[end]
+            k = rng.uniform(*coefficient[law])
+            sim = sphsw_ti.Simulation((0.0, L), N, h0=h, hu0=h * u, bc=("wall", spec),
+                                      friction={law: k}, order=order)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                sim.run(1.0, max_steps=20)
+            st = sim.state()
+            assert np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"])), (law, order, end, h, u, k)
+            assert np.all(st["h"] >= 0.0)

@@ -367,7 +367,9 @@ class Ghosts:
     @ti.func
     def fill(self, hb: ti.template(), hub: ti.template(), t):
         """The ghosts of both ends for the state ``(hb, hub)`` at time ``t``; returns the
-        largest wave speed of an open end's ghost state (0 without open ends)."""
+        largest wave speed of an open end's ghost state (0 without open ends). On the ``wet``
+        path an open end's ghost at or below the shore depth sets ``dried`` (the call is redone
+        on the general path, as for a dried particle)."""
         g = self.real(self.scheme.g_value)
         f = self.fields
         dry = self.real(self.scheme.shore_depth)
@@ -381,4 +383,8 @@ class Ghosts:
             if ti.static(self.specs[side].is_open):
                 speed = ti.max(speed, self.scheme.wave_speed(
                     h_g, hu_g, f.Z[-1 if ti.static(OUTWARD[side] < 0) else n]))
+                if ti.static(self.scheme.wet):      # (nearly) dry ghosts need the general path
+                    for m in ti.static(range(self.G)):
+                        if hb[-1 - m if ti.static(OUTWARD[side] < 0) else n + m] <= dry:
+                            f.dried[None] = 1
         return speed
