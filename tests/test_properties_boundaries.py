@@ -4,6 +4,7 @@
    with ``{"height": H0 - Z_end}`` over the bed the scheme continues to the end.
 2. ``specialize=True`` gives the general path's bits, also where a continued ghost dries.
 3. A fast thin film leaving under quadratic friction stays finite and ``h >= 0``.
+5. A discharge onto a thin film in outflow keeps the step bounded by the inflow's wave speed.
 
 (Item 4, the mass booked through a Rusanov / SSP-RK3 supercritical inflow, is not here: 46
 random and targeted inflows onto dry, film and lake beds closed the balance to 1.6e-14 before
@@ -138,3 +139,26 @@ def test_a_fast_thin_film_leaves_under_friction_finite_and_nonnegative():
             st = sim.state()
             assert np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"])), (law, order, end, h, u, k)
             assert np.all(st["h"] >= 0.0)
+
+
+def test_a_discharge_onto_a_thin_outflowing_film_keeps_the_inflow_step():
+    """The step stays that of the inflow: ``steps <= C t lambda_in / dx`` with ``lambda_in`` the
+    critical inflow state's ``|u| + sqrt(g h)`` (``2 (g q)^(1/3)``), whatever the film."""
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for _ in range(3):
+        h = 10 ** rng.uniform(-8, -3)
+        u = rng.uniform(0.2, 3.0)
+        q = rng.uniform(0.05, 1.0)
+        t = 0.1
+        sim = sphsw_ti.Simulation((0.0, L), N, h0=h, hu0=h * u,
+                                  bc=({"discharge": _table(q)}, "transmissive"))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sim.run(t, max_steps=5000)
+        lam_in = 2.0 * (G_ * q) ** (1.0 / 3.0)
+        ratio = sim.steps / (t * lam_in / sim.dx)
+        # measured at most 1.44 (before: 5000 steps reached t = 1e-7 of the 0.1, ratio > 1e9)
+        assert sim.t == t and ratio <= 2.0, (h, u, q, sim.steps, ratio)
+        worst = max(worst, ratio)
+    print(f"steps / (t lambda_in / dx): worst {worst:.3f}")

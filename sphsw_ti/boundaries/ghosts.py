@@ -29,8 +29,10 @@ Kinds, chosen per side:
   * supercritical inflow: both; ``discharge`` + ``height`` imposes the state ``(h_b, q)`` while
     it is supercritical and its jump onto the edge state moves inward (this regime is decided
     from the imposed state, so a supercritical inflow can be started from rest); the
-    transmissive far field is the imposed state there, a single ``q`` or ``h_b`` takes the other
-    from the edge particle.
+    transmissive far field is the imposed state there, a single ``h_b`` takes the velocity from
+    the edge particle, a single ``q`` its depth, or where the edge carries less than ``|q|``
+    inward the depth that keeps the edge's speed, at most the critical one (on a film edge
+    ``q / h_e`` would be unbounded, and the step with it).
 
   The depth is formed as ``h_g = h_e + (c_g - c_e)(c_g + c_e)/g``, so ``c_g = c_e`` gives
   ``h_g = h_e`` to the bit: a lake at rest is kept exactly. A spec that cannot hold in the
@@ -168,7 +170,12 @@ def open_ghost(kind: ti.template(), n_s: ti.template(), h_e, hu_e, q, hb, h_ref,
                     h_g, hu_g, at_end = hb, hu_e / h_e * hb, 1
                     ev |= 16
                 elif ti.static(kind == DISCHARGE):
+                    # the depth from the edge where it carries |q| inward, else deepened so the
+                    # ghost keeps the edge's speed -un, at most to the critical depth
                     h_g, hu_g = h_e, q
+                    if -un * h_e < ti.abs(q):
+                        h_c = ti.pow(q * q / g, like(g, 1.0 / 3.0))
+                        h_g = ti.max(h_e, ti.min(ti.abs(q) / -un, h_c))
                     ev |= 16
                 else:                           # the imposed state is not supercritical
                     h_g, hu_g, at_end = hb, q, 1
