@@ -118,10 +118,13 @@ def _depth(h_e, c_e, c_g, g):
 
 @ti.func
 def open_ghost(kind: ti.template(), n_s: ti.template(), h_e, hu_e, q, hb, h_ref, hu_ref, g, dry,
-               s_Z):
+               dh_end):
     """``(h_g, hu_g, events, at_end)`` of an open side (``n_s`` its outward normal) from the edge
     state ``(h_e, hu_e)``; ``q``, ``hb`` the spec's values, ``(h_ref, hu_ref)`` the far field,
-    ``s_Z`` the continued bed's rise from the edge particle to its first ghost (0 at order 1);
+    ``dh_end`` the depth's change from the edge particle to the end, ``(minmod(dH, s_Z) - s_Z)
+    / 2`` from the interior's surface slope ``dH`` and the bed's ``s_Z``: between ``-s_Z / 2``
+    (a flat surface: a lake) and 0 (the surface parallel to the bed: uniform flow); 0 at order 1
+    and with the moving balance (flat ghosts);
     ``at_end`` is 0 where ``h_g`` comes from the edge state, 1 where it is the imposed ``h_b``
     (the depth at the end itself, half a spacing beyond the edge particle), 2 where the whole
     state is imposed (a supercritical inflow) onto an edge that is not a supercritical inflow
@@ -200,9 +203,9 @@ def open_ghost(kind: ti.template(), n_s: ti.template(), h_e, hu_e, q, hb, h_ref,
                         else:
                             ev |= 8
                     if use_h == 1:
-                        # h_b lies over the end's bed, Z_e + s_Z / 2: the outgoing invariant
-                        # compares it with the edge's surface over that bed (at rest c_x = c_b)
-                        c_x = ti.sqrt(g * ti.max(h_e - half(s_Z), 0))
+                        # h_b is the depth at the end: the outgoing invariant compares it with
+                        # the edge's depth continued there (at rest c_x = c_b to round-off)
+                        c_x = ti.sqrt(g * ti.max(h_e + dh_end, 0))
                         c_b = ti.sqrt(g * hb)
                         h_g = hb
                         hu_g = n_s * hb * (un + 2 * (c_x - c_b))
@@ -239,18 +242,20 @@ def fill_side(h: ti.template(), hu: ti.template(), Z: ti.template(), n, G: ti.te
     hu_o = hu[edge]
     at_end = 0
     s_Z = h_o * 0
-    if ti.static(spec.kind in OPEN and extend):
-        s_Z = Z[-1 if ti.static(side < 0) else n] - Z[edge]
-    if ti.static(spec.kind in OPEN):
-        ev = 0
-        h_o, hu_o, ev, at_end = open_ghost(spec.kind, side, h[edge], hu[edge], q, hb,
-                                           ref_h, ref_hu, g, dry, s_Z)
-        if ev != 0:
-            events[None] |= ev
     dH = h_o * 0
     dhu = h_o * 0
     if ti.static(spec.kind in OPEN and extend):
-        dH, dhu = _ghost_slopes(h, hu, Z, edge, -side, h_o, hu_o, at_end, s_Z, dry)
+        s_Z = Z[-1 if ti.static(side < 0) else n] - Z[edge]
+        dH, dhu = _interior_slopes(h, hu, Z, edge, -side, dry)
+    if ti.static(spec.kind in OPEN):
+        ev = 0
+        h_o, hu_o, ev, at_end = open_ghost(spec.kind, side, h[edge], hu[edge], q, hb,
+                                           ref_h, ref_hu, g, dry,
+                                           half(limiters.minmod(dH, s_Z) - s_Z))
+        if ev != 0:
+            events[None] |= ev
+    if ti.static(spec.kind in OPEN and extend):
+        dH, dhu = _ghost_slopes(dH, dhu, h[edge], hu[edge], h_o, hu_o, at_end, s_Z)
     ti.loop_config(serialize=True)
     for m in range(G):
         ghost = -1 - m if ti.static(side < 0) else n + m
@@ -271,27 +276,38 @@ def fill_side(h: ti.template(), hu: ti.template(), Z: ti.template(), n, G: ti.te
 
 
 @ti.func
-def _ghost_slopes(h: ti.template(), hu: ti.template(), Z: ti.template(), e, inward: ti.template(),
-                  h_b, hu_b, at_end, s_Z, dry):
-    """Per-spacing outward slopes ``(dH, dhu)`` of the surface ``H = h + Z`` and of ``hu`` that
-    continue the ghosts: ``minmod`` of the last two interior differences (``e - e1``, ``e1 -
-    e2``, ``e1 = e + inward``) and, where ``h_b`` is imposed at the end (``at_end = 1``), of
-    the difference between that end state and the edge particle (``2 (H_b - H_e)``, ``H_b =
-    h_b + Z_e + s_Z / 2``), so an imposed value that disagrees with the interior's trend
-    (a transient) gets flat ghosts. 0 where one of the three particles is at most ``dry`` and
-    for a supercritical inflow imposed onto a non-supercritical edge (``at_end = 2``)."""
+def _interior_slopes(h: ti.template(), hu: ti.template(), Z: ti.template(), e,
+                     inward: ti.template(), dry):
+    """Per-spacing outward slopes ``(dH, dhu)`` of the surface ``H = h + Z`` and of ``hu`` over
+    the last three particles: ``minmod`` of ``e - e1`` and ``e1 - e2`` (``e1 = e + inward``);
+    0 where one of the three is at most ``dry``."""
     e1 = e + inward
     e2 = e1 + inward
     dH = h[e] * 0
     dhu = h[e] * 0
-    if at_end != 2 and h[e] > dry and h[e1] > dry and h[e2] > dry:
+    if h[e] > dry and h[e1] > dry and h[e2] > dry:
         H_1 = h[e1] + Z[e1]
         dH = limiters.minmod((h[e] + Z[e]) - H_1, H_1 - (h[e2] + Z[e2]))
         dhu = limiters.minmod(hu[e] - hu[e1], hu[e1] - hu[e2])
-        if at_end == 1:
-            dH = limiters.minmod(dH, 2 * (h_b - h[e]) + s_Z)
-            dhu = limiters.minmod(dhu, 2 * (hu_b - hu[e]))
     return dH, dhu
+
+
+@ti.func
+def _ghost_slopes(dH, dhu, h_e, hu_e, h_b, hu_b, at_end, s_Z):
+    """The slopes that continue the ghosts: the interior's (``_interior_slopes``), where ``h_b``
+    is imposed at the end (``at_end = 1``) also ``minmod``-ed with the difference between that
+    end state and the edge particle (``2 (H_b - H_e)``, ``H_b = h_b + Z_e + s_Z / 2``), so an
+    imposed value that disagrees with the interior's trend (a transient) gets flat ghosts; 0 for
+    a supercritical inflow imposed onto a non-supercritical edge (``at_end = 2``)."""
+    out_H = dH
+    out_hu = dhu
+    if at_end == 2:
+        out_H = dH * 0
+        out_hu = dhu * 0
+    elif at_end == 1:
+        out_H = limiters.minmod(dH, 2 * (h_b - h_e) + s_Z)
+        out_hu = limiters.minmod(dhu, 2 * (hu_b - hu_e))
+    return out_H, out_hu
 
 
 @ti.func
