@@ -22,6 +22,7 @@ from scenes import RUNS, SCENES, run_scene  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.heavy
 @pytest.mark.vulkan
 @pytest.mark.subprocess
 @pytest.mark.parametrize("scene", sorted(SCENES))
@@ -48,6 +49,7 @@ def test_the_gpu_shaped_sweep_runs_on_vulkan_with_the_cpu_bits(scene, tmp_path_f
                 assert np.array_equal(cpu[key], vk[f"{scene}_{label}_{key}"]), (scene, label, key)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("scene", sorted(SCENES))
 def test_window_and_particle_sweeps_give_the_same_bits(scene):
     window = run_scene(scene, assembly="window", loop="serial", integrator="ssprk3", flux="rusanov")
@@ -83,6 +85,7 @@ def test_memory_and_time_per_instance_stay_flat_over_50_simulations():
     assert np.median(times[-10:]) < 0.25 and max(times) < 1.0     # no compile after the first
 
 
+@pytest.mark.heavy
 def test_the_pool_keeps_a_bounded_number_of_free_lattices():
     sims = [sphsw_ti.Simulation((0.0, 1.0), 123, h0=1.0) for _ in range(4)]
     key = sims[0]._fields.key
@@ -177,6 +180,7 @@ def test_scenes_that_differ_in_data_share_the_compiled_solver():
     assert len(floors) == 4 and min(floors) > 0.0     # each with its own step floor
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc for the RSS")
 def test_scenes_of_many_sizes_compile_per_size_class_and_memory_stays_bounded():
     """100 Simulations with 100 different n used to grow RSS 117 -> 1113 MB (each n compiled

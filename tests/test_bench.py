@@ -19,6 +19,7 @@ def read(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.heavy
 def test_bench_smoke(tmp_path, monkeypatch):
     # smoke, not measurement: one throughput scheme (4 configurations, not 8) and few steps
     monkeypatch.setattr(bench, "THROUGHPUT_SCHEMES", {"poster": bench.POSTER})
@@ -94,6 +95,7 @@ def test_time_to_accuracy_interpolates_log_log():
     assert how == "extrapolated" and abs(t - 100.0) < 1e-6
 
 
+@pytest.mark.heavy
 def test_skip_point_times_both_paths_and_compares_their_bits(monkeypatch):
     monkeypatch.setattr(bench_scenes, "_throughput_steps", lambda n, target_s=1.0, est_rate=3e7: 2000)
     row = bench.skip_point("fixed_dt", 1000, "serial", repeats=1)
@@ -192,6 +194,7 @@ def test_peer_solvers_augmented_on_the_step_unchanged_elsewhere():
                      "thacker": "sw_aug_1D", "step": "sw_aug_1D", "leveque": "sw_aug_1D"}
 
 
+@pytest.mark.heavy
 def test_quick_bench_on_the_step_and_leveque_sets_both_balances_beside_clawpack(tmp_path, monkeypatch):
     monkeypatch.setattr(reference, "LEVEQUE_REFERENCE_N", 800)
     monkeypatch.setattr(reference, "_leveque_reference", {})

@@ -41,6 +41,7 @@ def in_installed(installed, cwd, *args):
                           env=env, timeout=300)
 
 
+@pytest.mark.heavy
 @pytest.mark.subprocess
 def test_installed_copy_finds_bundled_cases_through_importlib_resources(installed, tmp_path):
     (tmp_path / "stoker").mkdir()        # a local folder must not shadow the bundled case

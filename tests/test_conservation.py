@@ -42,6 +42,7 @@ DAM_PAIRWISE = [
 ]
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("integrator, flux, order, topography", DAM_PAIRWISE)
 def test_mass_conserved_dam_break_onto_dry_bed(flux, integrator, order, topography):
     dam_break_conserves_mass(flux, integrator, order, topography)
@@ -95,6 +96,7 @@ def clipping_explains_drift(sim, m0):
     return abs(sim.mass() - m0 - added) <= MASS * m0
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("flux, integrator", [("hll", "ssprk2"), ("rusanov", "ssprk3")])
 def test_thacker_second_order_conserves_mass_exactly(flux, integrator):
     # rusanov + ssprk3 drifted 1.8e-2 (all clipping) before step rejection
@@ -132,6 +134,7 @@ def test_thin_film_and_dry_bed_stay_finite():
     assert clipping_explains_drift(sim, sim.initial_mass)
 
 
+@pytest.mark.heavy
 def test_flat_bottom_source_is_zero_and_specialization_is_exact():
     """Z constant: X == 1, the source vanishes exactly; the compiled-away path gives the same bits."""
     h0 = lambda x: 1.0 + 0.5 * np.exp(-(x - 4.0) ** 2)

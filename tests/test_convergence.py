@@ -31,6 +31,7 @@ def l1_errors(name, ns, **solver):
     return np.array([runner.run_case(case, n=n)["errors"][-1]["L1"] for n in ns])
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("scheme, name, min_order, bound", CONVERGENCE)
 def test_convergence(scheme, name, min_order, bound):
     errors = l1_errors(name, (200, 400, 800), **scheme)
@@ -46,6 +47,7 @@ def test_ritter_n800_beats_prototype_floor():
     assert min(s["h"].min() for s in result["snapshots"]) >= 0.0
 
 
+@pytest.mark.heavy
 def test_second_order_smooth_problem_order_at_least_1_8_with_minmod():
     """Transcritical bump flow (smooth, steady): observed order >= 1.8 with minmod too (MC's
     is asserted in CONVERGENCE)."""

@@ -68,6 +68,7 @@ def check_members(members, times, **options):
     return ens
 
 
+@pytest.mark.heavy
 def test_members_match_single_runs():
     ens = check_members(GENERAL, (0.05, 0.15), **FIRST_ORDER)
     assert len({s.choices for s in ens._solvers}) == 2

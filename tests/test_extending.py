@@ -40,6 +40,7 @@ def _bump(x):
     return 0.4 * np.exp(-((x - 5.0) / 1.2) ** 2)
 
 
+@pytest.mark.heavy
 def test_a_flux_and_a_limiter_of_your_own_keep_mass_and_the_lake_at_rest():
     sim = sphsw_ti.Simulation((0.0, 10.0), 120, topography=_bump, h0=lambda x: 1.0 - _bump(x),
                               flux=local_lax_friedrichs, limiter=harmonic)

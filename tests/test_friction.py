@@ -25,6 +25,7 @@ def balance_residual(sim):
 
 
 # --------------------------------------------------------------- lake at rest, mass
+@pytest.mark.heavy
 @pytest.mark.parametrize("law", sorted(LAWS))
 def test_lake_at_rest_wet_rough_bed_with_each_friction_law(law):
     for seed in range(3):                       # random beds, one compiled solver per law
@@ -53,6 +54,7 @@ def test_lake_at_rest_with_shorelines_and_friction(law):
     assert np.all(st["h"][~wet] == 0.0) and np.abs(st["hu"]).max() <= 1e-12
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("integrator", ["euler", "ssprk2"])
 def test_mass_balance_with_rain_table_and_infiltration(integrator):
     """A dam break onto a dry bed with Manning friction, rain in time and space, infiltration:
@@ -89,6 +91,7 @@ def test_rain_volume_is_the_rate_times_time_and_length():
     assert balance_residual(sim) <= 1e-13
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("integrator", ["euler", "ssprk2"])
 def test_infiltration_never_takes_h_below_zero(integrator):
     """Infiltration removes at most the water there. Forward Euler drains the film to exactly
@@ -205,6 +208,7 @@ def steady_L1(name, n, t_end):
     return runner.error_norms(st["h"], case.setup().exact(st["x"], st["t"])[0])["L1"], st
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name", ["macdonald_subcritical", "macdonald_supercritical"])
 def test_macdonald_converges_at_second_order(name):
     """At steady state, n = 100 -> 200 (experiments/friction_cases.py, t = 6000): subcritical
@@ -271,6 +275,7 @@ def test_sampson_converges():
     assert errs[1] < 0.05 and math.log2(errs[0] / errs[1]) >= 0.8, errs
 
 
+@pytest.mark.heavy
 def test_dressler_friction_is_closer_than_ritter():
     """Behind the tip (where the asymptotic solution applies), friction on is much closer to
     Dressler than the frictionless run; the remaining gap is the expansion's O(r^2) and the
@@ -288,6 +293,7 @@ def test_dressler_friction_is_closer_than_ritter():
     assert out["chezy"] < 0.04 and out["chezy"] < 0.5 * out["none"], out
 
 
+@pytest.mark.heavy
 def test_rain_on_slope_outflow_is_rate_times_length():
     """At steady state the water leaving through the outlet (booked in the kernels) is the
     rain on the slope, rate x length, and ``hu = rate x`` along it. (The last particles' hu is

@@ -85,6 +85,7 @@ def residuals(st, q, B0):
     return (float(np.max(np.abs(st["hu"] - q))), float(np.ptp(B)), float(np.max(np.abs(B - B0))))
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW else c
                                   for c in sorted(CONFIGS)])
 def test_moving_steady_states_stay(name):
@@ -116,6 +117,7 @@ def test_rest_balance_does_not_hold_a_moving_steady_state():
     assert np.max(np.abs(sim.state()["hu"] - SUB["q"])) > 1e-4
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("order", [1, 2])
 def test_lake_at_rest_wet_and_dry_mass_and_positivity(order):
     """An emerged bump (shorelines), then a dam break onto a dry bed over it: the lake at rest to
@@ -143,6 +145,7 @@ def test_lake_at_rest_wet_and_dry_mass_and_positivity(order):
     assert abs(sim.mass() - mass0) <= 1e-14 * mass0
 
 
+@pytest.mark.heavy
 def test_moving_matches_the_numpy_oracle():
     """A few steps of the Taichi solver against tests/oracle.py's moving_rates over random
     scenes with dry parts, thin films and sub- and supercritical parts."""

@@ -353,6 +353,7 @@ def tally(outcome):
 
 
 # ---------------------------------------------------------------------------- the fuzz
+@pytest.mark.heavy
 def test_case_files_and_beds(tmp_path, capsys, monkeypatch):
     """Mutated case files (and beds): ``cases.load`` refuses with a one-line ``CaseError``
     naming a key it touched, and ``sphsw run`` refuses it with exit 2 and one line, leaving

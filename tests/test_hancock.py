@@ -18,6 +18,7 @@ def random_bed(rng, amplitude):
     return lambda x: amplitude * 2 + sum(a * np.sin(k * x * 2 * np.pi / 10 + p) for k, a, p in modes)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("balance", ["rest", "moving"])
 def test_lake_at_rest_over_random_beds_wet_and_dry(balance):
     rng = np.random.default_rng({"rest": 11, "moving": 12}[balance])
@@ -67,6 +68,7 @@ def test_window_and_particle_sweeps_and_loops_give_the_same_bits():
     assert np.array_equal(states[0], states[1]) and np.array_equal(states[0], states[2])
 
 
+@pytest.mark.heavy
 def test_smooth_wave_second_order_at_twice_the_step():
     """The bench's periodic wave: order >= 1.8 from n = 64 to 256, half SSP-RK2's steps and a
     smaller error (measured L1 7.6e-6, 1.5e-6, 4.5e-7 against 6.6e-5, 1.5e-5, 3.8e-6)."""

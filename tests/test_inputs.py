@@ -109,6 +109,7 @@ def test_run_lands_exactly_and_continues():
     assert sim.state()["t"] == 0.7 and sim.state()["steps"] > steps
 
 
+@pytest.mark.heavy
 def test_serial_and_parallel_loops_agree_to_the_bit():
     runs = []
     for loop in ("serial", "parallel"):
@@ -125,6 +126,7 @@ def test_serial_and_parallel_loops_agree_to_the_bit():
 @pytest.mark.parametrize("options", [dict(kappa=3.0), dict(kappa=2.0, order=2),
                                      pytest.param(dict(kappa=6.0, kernel="wendland_c2"),
                                                   marks=pytest.mark.slow)])
+@pytest.mark.heavy
 def test_the_particle_sweep_gives_the_window_sweeps_bits(options):
     runs = []
     for sweep in ("window", "particle"):
@@ -136,6 +138,7 @@ def test_the_particle_sweep_gives_the_window_sweeps_bits(options):
     assert np.array_equal(runs[0]["h"], runs[1]["h"]) and np.array_equal(runs[0]["hu"], runs[1]["hu"])
 
 
+@pytest.mark.heavy
 def test_rejected_steps_give_the_same_bits_in_every_loop_and_pair_sweep():
     """Step rejection (a stage faster than the step's dt allows, here at a dry front over a
     slope with Rusanov and SSP-RK3) decides and redoes steps identically in the serial and the

@@ -51,6 +51,7 @@ def level_topography(seed, n):
     return Z - Z.min() - 0.5
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("flux, kernel, bc, order", PAIRWISE)
 def test_lake_at_rest_rough_topography(flux, kernel, bc, order):
     n = 160
@@ -70,6 +71,7 @@ def test_lake_at_rest_rough_topography(flux, kernel, bc, order):
         assert np.max(np.abs(st["hu"])) <= MOMENTUM
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("integrator, order", [("euler", 1), ("ssprk3", 2)])
 @pytest.mark.parametrize("kappa", [2.0, 4.5])
 def test_lake_at_rest_other_integrators_and_reach(integrator, order, kappa):
@@ -97,6 +99,7 @@ def emerged_bump(x):
     return 0.8 * np.exp(-((x - 5.0) / 1.2) ** 2) + 0.3 * (np.abs(x - 2.0) < 0.5)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("order", [1, 2])
 @pytest.mark.parametrize("kappa", [2.0, 3.0])
 def test_lake_at_rest_with_emerged_bump_and_bowl(order, kappa):
@@ -125,6 +128,7 @@ def test_lake_at_rest_with_emerged_bump_and_bowl(order, kappa):
         assert abs(sim.mass() - m0) <= EMERGED_MASS * m0
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("limiter", sorted(LIMITERS))
 def test_every_limiter_keeps_the_lake_at_rest_and_the_mass(limiter):
     n = 120

@@ -45,6 +45,7 @@ def test_a_measured_bed_is_sampled_linearly_at_the_particles_for_random_profiles
         assert np.array_equal(prof2.h0(x), np.maximum(np.interp(x, xs, 1.0 - Z), 0))
 
 
+@pytest.mark.heavy
 def test_a_case_reads_its_bed_and_hydrograph_and_records_gauges(tmp_path):
     case = cases.load(_write(tmp_path))
     sim = case.simulation()
@@ -105,6 +106,7 @@ def test_negative_depth_and_unknown_key_in_a_case_bc_are_named(tmp_path):
         cases.load(_write(tmp_path, text=text))
 
 
+@pytest.mark.heavy
 def test_the_river_case_is_bundled_with_its_data_and_balances(tmp_path):
     case = cases.load(cases.find("river"))
     assert case.profile is not None and len(case.gauges["x"]) == 5

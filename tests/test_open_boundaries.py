@@ -50,6 +50,7 @@ COVER = [dict(flux="hll", order=1, integrator="euler", kernel="bell", kappa=3.0)
          dict(flux="hll", order=2, integrator="ssprk2", kernel="wendland_c2", kappa=2.0)]
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("cfg", COVER, ids=lambda c: f"{c['flux']}-o{c['order']}-{c['integrator']}-{c['kernel']}")
 def test_lake_at_rest_then_a_wave_leaves_and_the_lake_returns_to_rest(cfg):
     n, L = 120, 6.0
@@ -112,6 +113,7 @@ def _supercritical_bump(n):
     return sim, residual, st, float(np.mean(np.abs(st["h"] - h_exact))), q
 
 
+@pytest.mark.heavy
 def test_supercritical_inflow_over_the_bump_converges_to_the_bernoulli_state():
     """q = 25.0567, h = 2 imposed upstream (Fr = 2.83), nothing downstream, started from rest:
     supercritical everywhere, h the supercritical root of h + q^2/(2 g h^2) + Z = E_in."""
@@ -126,6 +128,7 @@ def test_supercritical_inflow_over_the_bump_converges_to_the_bernoulli_state():
     assert np.log2(l1[200] / l1[400]) >= 1.8                   # measured 1.95
 
 
+@pytest.mark.heavy
 def test_a_rising_hydrograph_switches_the_inflow_from_sub_to_supercritical():
     """q rises 2 -> 25 with h = 2 imposed, a flat channel: subcritical at first (only q holds,
     reported once; the inlet deepens as q rises), supercritical once the imposed state's jump
@@ -162,6 +165,7 @@ def test_a_rising_hydrograph_switches_the_inflow_from_sub_to_supercritical():
     assert sim.mass_balance()["relative"] <= 1e-12
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("cfg, seeds", [(dict(), (0, 3)), (dict(order=1, integrator="ssprk3", flux="rusanov"), (1,))],
                          ids=["defaults", "o1-ssprk3-rusanov"])
 def test_mass_balance_with_time_dependent_inflow_and_outflow_closes_to_round_off(cfg, seeds):
@@ -194,6 +198,7 @@ def test_mass_balance_with_time_dependent_inflow_and_outflow_closes_to_round_off
         assert bal["inflow"] - bal["outflow"] == pytest.approx(bal["net_boundary_inflow"])
 
 
+@pytest.mark.heavy
 def test_a_callable_value_gives_the_same_bits_however_the_run_is_split():
     """The callable is sampled on a fixed grid (series.TimeSeries): run(t) in one call and in
     rounds of 7 steps give the same bits; its error against the exact function is second order."""

@@ -82,6 +82,7 @@ def relative(a, b):
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name", sorted(CONFIGS))
 def test_solver_matches_the_numpy_oracle(name):
     opts = dict(CONFIGS[name])

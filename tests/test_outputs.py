@@ -92,6 +92,7 @@ def test_unwritable_out_is_reported_before_running(tmp_path, monkeypatch, capsys
 
 
 # ---------------------------------------------------------------- B/D: interrupts
+@pytest.mark.heavy
 def test_interrupted_frames_leave_nothing(tmp_path, monkeypatch, capsys):
     calls = []
     real = render.Renderer.save
@@ -117,6 +118,7 @@ def test_interrupted_frames_leave_nothing(tmp_path, monkeypatch, capsys):
     assert [p.name for p in out.iterdir()] == ["keep.txt"]      # no frames, no hidden folder
 
 
+@pytest.mark.heavy
 @pytest.mark.subprocess
 def test_ctrl_c_prints_one_line_and_exit_130(tmp_path):
     out = tmp_path / "out"
@@ -184,6 +186,7 @@ class _Tty(io.StringIO):
         return True
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name, t_end", [("stoker", 1.0), ("thacker", 0.5), ("ritter", 0.5),
                                          ("bump_transcritical_shock", 2.0)])
 def test_progress_rounds_keep_the_bits(name, t_end):
@@ -252,6 +255,7 @@ def test_view_offscreen_frames_span_the_run(tmp_path, monkeypatch, capsys):
     assert "(t = 0 .. 3)" in capsys.readouterr().out
 
 
+@pytest.mark.heavy
 @pytest.mark.subprocess
 def test_taichi_is_quiet_unless_verbose(tmp_path):
     case = tmp_path / "f32.toml"

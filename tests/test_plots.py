@@ -73,6 +73,7 @@ def test_cli_errors_are_one_line_exit_2(argv, capsys, tmp_path):
     assert err.startswith("sphsw: ") and err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.heavy
 def test_view_offscreen_and_bench(tmp_path, capsys):
     assert cli.main(["view", "stoker", "--n", "100", "--offscreen", str(tmp_path), "--frames", "3"]) == 0
     assert len(list(tmp_path.glob("stoker_*.png"))) == 3

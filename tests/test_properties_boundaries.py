@@ -16,6 +16,7 @@ differ only in them share compiled kernels; their ghosts are the same ``open_gho
 import warnings
 
 import numpy as np
+import pytest
 
 import sphsw_ti
 from sphsw_ti.boundaries.ghosts import bed_slopes
@@ -55,6 +56,7 @@ def _spec(kind, depth):
             "discharge0+height": {"discharge": _table(0.0), "height": _table(depth)}}[kind]
 
 
+@pytest.mark.heavy
 def test_the_lake_at_rest_stays_at_rest_at_every_end():
     rng = np.random.default_rng(25)
     kinds = list(rng.permutation(END_KINDS))
@@ -91,6 +93,7 @@ def _same_bits(a, b):
         and np.array_equal(sa["hu"], sb["hu"])
 
 
+@pytest.mark.heavy
 def test_specialized_and_general_paths_give_the_same_bits_at_steep_open_ends():
     """A bed rising steeply into a height end below the lake (order 2 continues the bed: the
     ghosts dry) and a random end on the other side; ``wet`` is compiled (the scene starts wet)."""
@@ -116,6 +119,7 @@ def test_specialized_and_general_paths_give_the_same_bits_at_steep_open_ends():
         assert _same_bits(*sims), (other, rise, m, H0, h_b, diff)
 
 
+@pytest.mark.heavy
 def test_a_fast_thin_film_leaves_under_friction_finite_and_nonnegative():
     """Depth 1e-8 .. 1e-3, Froude up to 20 towards a random open end, a random quadratic law
     and coefficient, order 1 and 2; the default specializations (a uniform film compiles
@@ -141,6 +145,7 @@ def test_a_fast_thin_film_leaves_under_friction_finite_and_nonnegative():
             assert np.all(st["h"] >= 0.0)
 
 
+@pytest.mark.heavy
 def test_a_discharge_onto_a_thin_outflowing_film_keeps_the_inflow_step():
     """The step stays that of the inflow: ``steps <= C t lambda_in / dx`` with ``lambda_in`` the
     critical inflow state's ``|u| + sqrt(g h)`` (``2 (g q)^(1/3)``), whatever the film."""

@@ -21,6 +21,7 @@ def _same_bits(a, b):
 
 
 # ---------------------------------------------------------------------------- 1. specialization
+@pytest.mark.heavy
 @pytest.mark.parametrize("balance,order", [("moving", 2), ("moving", 1), ("rest", 2)])
 def test_flat_specialization_gives_the_general_bits(balance, order):
     """Random wet states on a flat bed (dam breaks, jets), random limiter: ``specialize=True``
@@ -65,6 +66,7 @@ def _symmetric_scene(rng):
             np.concatenate([hu, -hu[::-1]]))
 
 
+@pytest.mark.heavy
 def test_a_mirror_symmetric_scene_stays_mirror_symmetric():
     """Walls both ends, every option combination drawn at random: after 5 steps
     ``max |h(mirror) - h|`` and ``|hu(mirror) + hu|`` ``<= 1e-12`` (after: 0; before: 3.0e-8 on
@@ -97,6 +99,7 @@ def test_a_mirror_symmetric_scene_stays_mirror_symmetric():
 
 
 # ---------------------------------------------------------------------------- 3. clipping
+@pytest.mark.heavy
 def test_the_mass_balance_closes_with_the_clipped_water_booked():
     """Strong double jets between walls (drying in the middle), random options around the
     moving balance at order 2, Rusanov, kappa = 3: the mass balance residual <= 1e-12 relative

@@ -80,6 +80,7 @@ def run(kw, t_end, **options):
     return out
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_draining_infiltration_is_finite_positive_and_specialize_gives_the_same_bits(integrator):
     rng = np.random.default_rng(2500 + INTEGRATORS.index(integrator))

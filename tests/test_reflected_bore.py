@@ -36,6 +36,7 @@ def reference():
 @pytest.mark.parametrize("balance, options", [
     ("rest", {}), ("moving", {}),
     pytest.param("rest", {"bore_limiter": None}, marks=MC_EVERYWHERE)])
+@pytest.mark.heavy
 def test_reflected_bore_total_variation_converges(reference, balance, options):
     """TV of H on the reflected part within 3% of the rest balance at N_REF at n = 800, the
     excess smaller at n = 800 than at n = 400, and the oscillation (largest |H - H_ref| away

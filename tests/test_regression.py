@@ -88,6 +88,7 @@ def leveque_crest(result):
     return float(np.max(st["h"] + st["Z"]) - 1.0)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name", sorted(PINNED_L1))
 def test_l1_error_is_the_pinned_value(name):
     l1 = final(name)["errors"][-1]["L1"]
@@ -102,6 +103,7 @@ def rain_outflow(result):
     return float(result["snapshots"][-1]["hu"][-1])
 
 
+@pytest.mark.heavy
 def test_rain_on_slope_outflow_is_the_pinned_value():
     outflow = rain_outflow(final("rain_on_slope"))
     assert outflow == pytest.approx(RAIN_OUTFLOW, rel=REL), outflow
@@ -112,6 +114,7 @@ def river_volume(result):
     return float(np.sum(st["h"]) * (st["x"][1] - st["x"][0]))
 
 
+@pytest.mark.heavy
 def test_river_volume_is_the_pinned_value():
     volume = river_volume(final("river"))
     assert volume == pytest.approx(RIVER_VOLUME, rel=REL), volume

@@ -15,6 +15,7 @@ def _arrays(path):
         return {k: data[k] for k in data.files if k != "case_path"}
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name", cases.names())
 def test_from_json_reruns_every_bundled_case_bit_for_bit(name, tmp_path):
     case = cases.load(cases.find(name))

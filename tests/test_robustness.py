@@ -147,6 +147,7 @@ def test_a_terminated_run_with_frames_leaves_nothing(tmp_path, sig):
     assert leftovers(tmp_path) == []
 
 
+@pytest.mark.heavy
 def test_a_rerun_replaces_the_frames_and_movies_of_the_case(tmp_path, capsys):
     out = tmp_path / "o"
     (tmp_path / "o").mkdir()

@@ -35,6 +35,7 @@ def _same_bits(a, b):
         and np.array_equal(sa["hu"], sb["hu"])
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("scene", sorted(SCENES))
 @pytest.mark.parametrize("options", [dict(), dict(order=1, kappa=3.0, integrator="euler")])
 def test_each_specialization_gives_the_general_bits(scene, options):
@@ -48,6 +49,7 @@ def test_each_specialization_gives_the_general_bits(scene, options):
     assert _same_bits(fast, general) and _same_bits(alone, general)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("integrator", ["ssprk2", "hancock"])
 def test_a_wet_scene_that_dries_redoes_the_run_on_the_general_path(monkeypatch, integrator):
     # A film of 4e-6 (above the shore depth 1.5e-6) runs away from the left wall and thins
@@ -81,6 +83,7 @@ def test_removing_water_by_hand_leaves_the_wet_path():
     assert np.all(sim.state()["h"] >= 0.0)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("options", [dict(order=1, kappa=3.0), dict()])
 def test_forward_euler_in_place_across_chunks(options):
     """n spans three chunks of the sweep: the in-place update reads its neighbours' halos."""

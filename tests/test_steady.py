@@ -27,6 +27,7 @@ def _steady(name, **solver):
     # L1 2.54e-5; with SSP-RK2: t = 270, L1 2.66e-5, hu within 0.11%)
     ("bump_subcritical", {"limiter": "van_albada"}, 8e-5, 0.0025),
 ])
+@pytest.mark.heavy
 def test_bump_flow_reaches_steady_state(name, options, l1_bound, hu_bound):
     residual, l1, hu_dev = _steady(name, **options)
     assert residual < 1e-9

@@ -78,6 +78,7 @@ def test_high_froude():
     assert not _explain(stress.high_froude())
 
 
+@pytest.mark.heavy
 def test_inflow_into_dry_channel():
     r = stress.dry_channel_inflow()
     assert r["ok"], r

@@ -162,6 +162,7 @@ def _cluster_sweep(count, batch, tmp_path, kill):
     return case, points, local, remote
 
 
+@pytest.mark.heavy
 @pytest.mark.dask
 def test_cluster_sweep_survives_a_killed_worker(tmp_path):
     """2 workers, 4 batches; the worker running batch 1 is killed mid-run: the table is

@@ -34,6 +34,7 @@ def spiky(seed, n=96):
     return Z
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("options", [{}, dict(order=1, kappa=3.0, integrator="euler")],
                          ids=["default", "poster"])
 def test_issue_spike_49_under_50(options):
@@ -73,6 +74,7 @@ def test_spike_99_under_100_noise_decays(integrator):
     ("cubic_spline", 3.0, 2, "rusanov", "ssprk3"),
     ("bell", 3.0, 1, "hll", "ssprk2"),
 ])
+@pytest.mark.heavy
 def test_random_spikes_rest_and_noise(kernel, kappa, order, flux, integrator):
     Z = spiky(7 + order)
     h0 = 1.0 - Z
