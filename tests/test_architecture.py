@@ -66,6 +66,7 @@ def _rss_mb():
     return float("nan")
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc for the RSS")
 def test_memory_and_time_per_instance_stay_flat_over_50_simulations():
     """A dropped Simulation used to keep its fields (RSS 141 -> 274 MB over 20 instances at
@@ -150,6 +151,7 @@ def test_a_users_own_flux_and_limiter_objects_run():
     assert np.array_equal(mine["h"], named["h"]) and mine["steps"] == named["steps"]
 
 
+@pytest.mark.heavy
 def test_scenes_that_differ_in_data_share_the_compiled_solver():
     """Random depths, beds and open-end values (table series: constants are compiled in) on
     one lattice shape: each scene gets its own depth thresholds and step floor as lattice data,

@@ -147,6 +147,7 @@ def test_cell_means_are_block_means_and_keep_the_integral():
     assert v.min() <= m.min() and m.max() <= v.max()
 
 
+@pytest.mark.heavy
 def test_leveque_error_is_zero_on_its_reference_and_relative_to_the_perturbation(monkeypatch):
     monkeypatch.setattr(reference, "LEVEQUE_REFERENCE_N", 400)   # cheap; the bench's is 12800
     monkeypatch.setattr(reference, "_leveque_reference", {})

@@ -63,6 +63,7 @@ def test_mass_conserved_dam_break_onto_dry_bed_every_combination(flux, integrato
 # t = 15 at kappa = 2 it took 555,000 steps (20 s): clipped states are fast, dt collapses.
 # Without banks at kappa = 3 (clipped by t = 0.5 before) the tall-bottom pair-fraction bound
 # alone now keeps every stage positive: no clip up to t = 15 even without rejection.
+@pytest.mark.heavy
 @pytest.mark.parametrize("kappa, banks, t_clip", [(3.0, True, 6.0), (2.0, True, 1.0)])
 def test_step_rejection_keeps_every_stage_positive(kappa, banks, t_clip):
     """dt comes from the wave speed at the start of a step; a particle wetted in the first

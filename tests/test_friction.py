@@ -78,6 +78,7 @@ def test_mass_balance_with_rain_table_and_infiltration(integrator):
         assert sim.state()["h"].min() >= 0.0 and sim.clipped_mass == 0.0
 
 
+@pytest.mark.heavy
 def test_rain_volume_is_the_rate_times_time_and_length():
     """Uniform constant rain on a wall-bounded lake: the solver's in-kernel volume is
     R t L (to round-off), and the lake stays at rest (the surface rises uniformly)."""
@@ -140,6 +141,7 @@ def thin_film(S0=0.01, n_m=0.033, h0=1e-8, t_end=200.0, every=2.0):
     return seen
 
 
+@pytest.mark.heavy
 def test_thin_film_on_a_slope_with_manning_friction():
     """h = 1e-8 on a 1 % slope: no NaN, h >= 0, never flowing uphill, and the velocity bounded
     by the friction-limited (normal-flow) velocity h^(2/3) sqrt(S0) / n: within 1 % where the
@@ -152,6 +154,7 @@ def test_thin_film_on_a_slope_with_manning_friction():
 
 
 # --------------------------------------------------------------- compiled away, bad input
+@pytest.mark.heavy
 def test_zero_friction_gives_the_bits_of_no_friction():
     """``2 q / (1 + sqrt(1 + 0)) == q`` exactly: the friction path with a zero coefficient is
     the frictionless run bit for bit, and without friction nothing is compiled in."""
@@ -250,6 +253,7 @@ def test_macdonald_transcritical_meets_the_issue_target():
     assert math.log2(away_from_jump(st1) / away_from_jump(st2)) >= 1.5
 
 
+@pytest.mark.heavy
 def test_macdonald_transcritical_jump_within_two_spacings():
     n = 200
     _, st = steady_L1("macdonald_transcritical", n, 4000.0)

@@ -108,6 +108,7 @@ def test_moving_steady_states_stay(name):
         assert abs(sim.mass() - mass0) <= 1e-12 * mass0, label
 
 
+@pytest.mark.heavy
 def test_rest_balance_does_not_hold_a_moving_steady_state():
     """The contrast: balance="rest" starts from the same state and moves away from it."""
     h, hu = steady.state(BUMP, SUB["q"], h_at=SUB["h_at"], branch="sub", g=G)

@@ -76,6 +76,7 @@ def test_energy_never_grows_rest_balance():
 FINE = [round(0.1 * j, 1) for j in range(1, 31)]
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("order, integrator", [(1, "auto"), (2, "auto"), (2, "hancock")])
 def test_energy_never_grows_moving_balance(order, integrator):
     """The moving balance dissipates energy in the run-up (docs/fully_well_balanced.md §8):

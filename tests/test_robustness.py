@@ -111,6 +111,7 @@ def test_absurd_sizes_are_refused_at_once_in_one_line(tmp_path, args, text):
     assert not (tmp_path / "o").exists() and out == ""
 
 
+@pytest.mark.heavy
 @pytest.mark.subprocess
 def test_the_memory_estimate_bounds_a_measured_run(tmp_path):
     """``budget.run_bytes`` against the peak RSS of a real run at n = 1e6 (less the RSS at

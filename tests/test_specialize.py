@@ -98,6 +98,7 @@ def test_forward_euler_in_place_across_chunks(options):
     assert runs[0].state()["steps"] == 30
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("specialize", [True, False])
 def test_a_fixed_dt_above_the_positivity_bound_is_refused(specialize):
     sim = sphsw_ti.Simulation((0.0, 10.0), 200, topography=bump, h0=wet_dam, dt=0.5,

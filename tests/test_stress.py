@@ -9,6 +9,7 @@ def _explain(results):
     return [(r.get("seed", r.get("scene")), stress._why(r)) for r in results if not r["ok"]]
 
 
+@pytest.mark.heavy
 def test_random_scenes_fast():
     results = stress.random_scenes(range(1, 31), configs=stress.RANDOM_CONFIGS[2:3])
     assert len(results) == 30
@@ -43,6 +44,7 @@ def test_cfl_sweep(integrator, order):
 LAKE_SURFACE, LAKE_HU, LAKE_MASS = 4e-14, 4e-14, 2e-14
 
 
+@pytest.mark.heavy
 def test_lake_at_rest_wet_fast():
     r = stress.lake_at_rest(20_000)
     assert r["surface_dev"] <= LAKE_SURFACE and r["hu_max"] <= LAKE_HU, r

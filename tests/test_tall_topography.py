@@ -127,6 +127,7 @@ def test_linearization_before_and_after():
         assert tool.worst_pattern(after, h, hu, [0.9])[0][0] <= 1.0 + 1e-9
 
 
+@pytest.mark.heavy
 def test_same_bits_where_the_bound_is_inactive():
     """On a smooth bump (the bottom rises less than a third of the depth per pair) the bound
     never acts: the same bits as the scheme without it."""

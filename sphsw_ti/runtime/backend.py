@@ -83,6 +83,20 @@ def _matches(arch: str, backend: str) -> bool:
     return backend == arch
 
 
+def cuda_driver_present() -> bool:
+    """Whether the CUDA driver library loads. Without it ``ti.init(arch=ti.cuda)`` falls back
+    to the CPU, and the ``ti.reset()`` that undoes that fallback crashed the process at exit
+    about one run in six (SIGSEGV after the error was printed), so no CUDA start is tried."""
+    import ctypes
+    for name in ("libcuda.so.1", "libcuda.so", "nvcuda.dll"):
+        try:
+            ctypes.CDLL(name)
+            return True
+        except OSError:
+            continue
+    return False
+
+
 def init(arch: str = "cpu", **options) -> str:
     """Start Taichi on ``arch`` unless it is already running; returns the backend in use.
 
@@ -105,6 +119,11 @@ def init(arch: str = "cpu", **options) -> str:
     options.setdefault("log_level", ti.WARN)
     _LOG_LEVEL[0] = options["log_level"]
     clear_stale_cache_lock(offline_cache_path(options))
+    if arch == "cuda" and not cuda_driver_present():
+        raise ValueError(f"arch='cuda': no cuda device could be started here (no CUDA driver "
+                         f"library); use arch='cpu' or 'auto'")
+    if arch == "auto" and not cuda_driver_present():
+        arch = "cpu"
     wanted = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan, "auto": ti.cuda}[arch]
     ti.init(arch=wanted, **options)
     backend = current_arch()
