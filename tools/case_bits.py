@@ -1,7 +1,7 @@
 """Run every bundled case through the CLI at n = 160 with the code on PYTHONPATH (a checkout), and record or compare its npz arrays bit for bit: how a change is checked against another version.
 
     PYTHONPATH=<checkout> python tools/case_bits.py record|compare FILE.npz
-the npz arrays bit for bit.   python case_bits.py record|compare FILE.npz"""
+"""
 import os, subprocess, sys, tempfile, glob
 import numpy as np
 mode, path = sys.argv[1], sys.argv[2]
