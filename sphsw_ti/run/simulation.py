@@ -251,7 +251,7 @@ class Simulation:
 
     @cfl.setter
     def cfl(self, value):
-        self._fields.cfl[None] = check_cfl(value, self.scene.integrator)
+        self._fields.cfl[None] = check_cfl(value, self.integrator)
 
     @property
     def max_retries(self) -> int:
