@@ -297,16 +297,14 @@ class MovingBalance(PairScheme):
                             _, _, ok = self._head(ht_L, qt_L, Zt_R - Zt_L)
                         else:
                             _, _, ok = self._head(ht_R, qt_R, Zt_L - Zt_R)
-                vs_L, vs_R = ti.cast(0.0, self.real), ti.cast(0.0, self.real)
-                if ok == 1:
-                    if hs_L > 0.0:
-                        vs_L = qt_L / hs_L
-                    if hs_R > 0.0:
-                        vs_R = qt_R / hs_R
                 if ok == 0:
                     wb = 0          # no steady state through the pair: hydrostatic, dissipative
                 else:
-                    us_L, us_R = vs_L, vs_R
+                    us_L, us_R = 0.0, 0.0
+                    if hs_L > 0.0:
+                        us_L = qt_L / hs_L
+                    if hs_R > 0.0:
+                        us_R = qt_R / hs_R
                     # f^q(U) - f^q(U*): the source along each member's steady state (only the
                     # member that was carried has one), plus the move
                     corr_L, corr_R = src_L, src_R
