@@ -52,11 +52,20 @@ def _fwave_solver_name(problem="stoker"):
 
 def pyclaw_controller(problem, n, order):
     """A pyclaw classic controller for ``problem`` on ``n`` cells (f-wave, bathymetry in aux)."""
-    from clawpack import pyclaw, riemann
     case = _case(problem)
     setup = case.setup()
-    g = case.options.g
-    rp = _fwave_solver_name(problem)
+    return scene_controller(case.domain, n, order, setup.topography, setup.h0, setup.hu0,
+                            case.bc, case.t_end, case.options.g, _fwave_solver_name(problem))
+
+
+def scene_controller(domain, n, order, topography, h0, hu0, bc, t_end, g=9.81,
+                     riemann_solver="sw_aug_1D"):
+    """A pyclaw classic controller for any scene: ``n`` cells on ``domain``, profiles
+    ``topography``, ``h0``, ``hu0`` (functions of the cell centres), ``bc`` a boundary spec or
+    a pair of them (``"wall"``, ``"transmissive"``, ``"periodic"``, ``{"discharge": q}``,
+    ``{"height": h}``), to ``t_end``; f-wave, van Leer limiter, cfl 0.9, dry tolerance 1e-3."""
+    from clawpack import pyclaw, riemann
+    rp = riemann_solver
     solver = pyclaw.ClawSolver1D(getattr(riemann, rp))
     solver.fwave = True
     solver.num_waves, solver.num_eqn = riemann.static.num_waves[rp], 2
@@ -65,7 +74,7 @@ def pyclaw_controller(problem, n, order):
     solver.cfl_desired, solver.cfl_max = 0.9, 1.0
     solver.max_steps = 10 ** 8
     solver.aux_bc_lower[0] = solver.aux_bc_upper[0] = pyclaw.BC.extrap
-    bc = case.bc if isinstance(case.bc, list) else [case.bc, case.bc]
+    bc = list(bc) if isinstance(bc, (list, tuple)) else [bc, bc]
     for side, spec in (("lower", bc[0]), ("upper", bc[1])):
         if spec == "wall":
             getattr(solver, f"bc_{side}")[0] = pyclaw.BC.wall
@@ -79,18 +88,18 @@ def pyclaw_controller(problem, n, order):
             setattr(solver, f"user_bc_{side}", _pyclaw_bc(side, spec, g))
         else:
             raise ValueError(f"no pyclaw boundary for {spec!r}")
-    a, b = case.domain
+    a, b = domain
     x = pyclaw.Dimension(a, b, n, name="x")
-    domain = pyclaw.Domain(x)
-    state = pyclaw.State(domain, 2, 1)
+    pdomain = pyclaw.Domain(x)
+    state = pyclaw.State(pdomain, 2, 1)
     state.problem_data.update(grav=g, dry_tolerance=1e-3, sea_level=0.0)
     xc = state.grid.x.centers
-    state.aux[0, :] = setup.topography(xc)
-    state.q[0, :] = setup.h0(xc)
-    state.q[1, :] = setup.hu0(xc)
+    state.aux[0, :] = topography(xc)
+    state.q[0, :] = h0(xc)
+    state.q[1, :] = hu0(xc)
     claw = pyclaw.Controller()
-    claw.solution, claw.solver = pyclaw.Solution(state, domain), solver
-    claw.tfinal, claw.num_output_times = case.t_end, 1
+    claw.solution, claw.solver = pyclaw.Solution(state, pdomain), solver
+    claw.tfinal, claw.num_output_times = t_end, 1
     claw.output_format, claw.keep_copy, claw.verbosity = None, True, 0
     return claw
 

@@ -166,8 +166,57 @@ def build_parser() -> argparse.ArgumentParser:
     stress.add_argument("--quick", action="store_true",
                         help="60 random seeds, 2e4-step lake at rest (default: 240 seeds, 1e6 steps)")
     stress.set_defaults(func=cmd_stress)
+    _add_families(sub, common)
     _add_sweep(sub, common)
     return parser
+
+
+def _add_families(sub, common):
+    from ..bench.families import FAMILIES
+    fam = sub.add_parser("families", parents=common,
+                         help="the family table: the default beside every named alternative "
+                              "and Clawpack on seeded random scenes of each family")
+    fam.add_argument("--families", nargs="+", metavar="F", choices=sorted(FAMILIES),
+                     help=f"families to run (default: all of {', '.join(FAMILIES)})")
+    fam.add_argument("--draws", type=_positive_int, default=3, help="members per family (3)")
+    fam.add_argument("--seed", type=_nonnegative_int, default=22, help="seed of the draws (22)")
+    fam.add_argument("--ns", type=_positive_int, nargs="+", default=[200, 800, 3200],
+                     metavar="N", help="particle counts (200 800 3200)")
+    fam.add_argument("--schemes", nargs="+", metavar="S",
+                     help="schemes by name (default: all; see the table's first column)")
+    fam.add_argument("--no-peer", action="store_true", help="skip Clawpack even if installed")
+    fam.add_argument("--json", metavar="FILE", help="also write every row as JSON")
+    fam.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
+    fam.set_defaults(func=cmd_families)
+
+
+def cmd_families(args) -> int:
+    import json
+    from ..bench import families
+    from ..bench.peer import peer_available
+    ns = sorted(set(args.ns))
+    if ns[0] < 6:
+        return _fail(f"--ns must be at least 6 (a scene's smallest n), got {ns[0]}")
+
+    def progress(row):
+        if not args.no_progress:
+            print(f"{row['family']} member {row['member']} n={row['n']} {row['scheme']}: "
+                  f"{row['error']:.3e}", file=sys.stderr, flush=True)
+    try:
+        rows = families.run_families(args.families, draws=args.draws, seed=args.seed, ns=ns,
+                                     scheme_names=args.schemes, peer=not args.no_peer,
+                                     progress=progress)
+    except ERRORS as exc:
+        return _fail(_first_line(exc))
+    peer = "Clawpack order 2 (pyclaw sw_aug_1D) in the same run" if (
+        not args.no_peer and peer_available()[0]) else "no Clawpack (pyclaw not installed or --no-peer)"
+    print(f"# Family table: seed {args.seed}, {args.draws} members per family, n = "
+          f"{', '.join(map(str, ns))}; {peer}\n")
+    print(families.family_table(rows))
+    if args.json:
+        results.atomic_write(Path(args.json), lambda tmp: Path(tmp).write_text(
+            json.dumps(rows, indent=1, default=float)))
+    return 0
 
 
 def _add_sweep(sub, common):

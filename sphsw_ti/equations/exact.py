@@ -29,6 +29,8 @@ __all__ = [
     "step_topography",
     "step_dam_break_states",
     "step_dam_break",
+    "step_dam_break_general_states",
+    "step_dam_break_general",
     "thacker_topography",
     "thacker_planar",
     "thacker_period",
@@ -159,10 +161,12 @@ def dam_break(x, t, h_left, h_right, x_dam, g=9.81):
 # Steady flow over a bump (Goutal & Maurel 1997 / SWASHES)
 # ---------------------------------------------------------------------------
 
-def bump_topography(x):
-    """Goutal-Maurel bump: Z = 0.2 - 0.05 (x - 10)^2 for 8 < x < 12, else 0."""
+def bump_topography(x, amplitude=0.2, center=10.0, half_width=2.0):
+    """Parabolic bump ``Z = A - (A / w^2) (x - c)^2`` for ``|x - c| < w``, else 0; the
+    defaults are Goutal and Maurel's ``Z = 0.2 - 0.05 (x - 10)^2`` on ``8 < x < 12``."""
     x = np.asarray(x, dtype=np.float64)
-    return np.asarray(np.where((x > 8.0) & (x < 12.0), 0.2 - 0.05 * (x - 10.0) ** 2, 0.0),
+    A, c, w = float(amplitude), float(center), float(half_width)
+    return np.asarray(np.where((x > c - w) & (x < c + w), A - (A / (w * w)) * (x - c) ** 2, 0.0),
                       dtype=np.float64)
 
 
@@ -206,7 +210,7 @@ def _conjugate_depth(h1, q, g):
     return 0.5 * h1 * (np.sqrt(1.0 + 8.0 * fr2) - 1.0)
 
 
-def _bump_regime(q, h_out, g):
+def _bump_regime(q, h_out, g, amplitude=0.2):
     q, h_out, g = float(q), float(h_out), float(g)
     if q <= 0.0 or h_out <= 0.0:
         raise ValueError("q and h_out must be positive")
@@ -214,34 +218,36 @@ def _bump_regime(q, h_out, g):
     if h_out <= hc:
         raise ValueError("h_out must be subcritical (h_out > (q^2/g)^(1/3))")
     e_out = h_out + q * q / (2.0 * g * h_out ** 2)
-    e_c = 1.5 * hc + 0.2
+    e_c = 1.5 * hc + float(amplitude)
     return q, h_out, g, hc, e_out, e_c
 
 
-def bump_shock_position(q, h_out, g=9.81):
+def bump_shock_position(q, h_out, g=9.81, amplitude=0.2, center=10.0, half_width=2.0):
     """Hydraulic-jump position of the bump flow, or None (no jump).
 
     Transcritical case only (E_out < E_c, see :func:`bump_steady`): the jump
     sits where the conjugate depth h2(h1(x)) of the supercritical depth h1
     (energy E_c) equals the subcritical depth of the energy-E_out branch,
-    searched on the downstream slope 10 < x <= 12 (Z = 0 beyond, so the
+    searched on the downstream slope c < x <= c + w (Z = 0 beyond, so the
     mismatch is constant there).  None if subcritical everywhere, or if
-    h_out is below the conjugate depth all the way to the outlet.
+    h_out is below the conjugate depth all the way to the outlet. The bump is
+    :func:`bump_topography`'s with ``amplitude``, ``center``, ``half_width``.
     """
-    q, h_out, g, hc, e_out, e_c = _bump_regime(q, h_out, g)
+    q, h_out, g, hc, e_out, e_c = _bump_regime(q, h_out, g, amplitude)
     if e_out >= e_c:
         return None
+    A, c, w = float(amplitude), float(center), float(half_width)
     # the E_out subcritical branch exists only where Z <= E_out - 1.5 h_c
-    xa = 10.0 + math.sqrt((0.2 - (e_out - 1.5 * hc)) / 0.05)
-    if xa >= 12.0:
+    xa = c + math.sqrt((A - (e_out - 1.5 * hc)) / (A / (w * w)))
+    if xa >= c + w:
         return None
 
     def mismatch(xs):
-        z = bump_topography(xs)
+        z = bump_topography(xs, A, c, w)
         h1 = _bernoulli_root(e_c - z, q, g, "super")
         return _conjugate_depth(h1, q, g) - _bernoulli_root(e_out - z, q, g, "sub")
 
-    xs = np.linspace(xa, 12.0, 401)
+    xs = np.linspace(xa, c + w, 401)
     d = mismatch(xs)
     idx = np.nonzero((d[:-1] > 0.0) & (d[1:] <= 0.0))[0]
     if idx.size == 0:
@@ -258,8 +264,10 @@ def bump_shock_position(q, h_out, g=9.81):
     return 0.5 * (lo + hi)
 
 
-def bump_steady(x, q, h_out, g=9.81):
-    """Steady flow over the Goutal-Maurel bump on [0, 25] -> ``(h, hu)``, hu = q.
+def bump_steady(x, q, h_out, g=9.81, amplitude=0.2, center=10.0, half_width=2.0):
+    """Steady flow over the Goutal-Maurel bump on [0, 25] -> ``(h, hu)``, hu = q (over
+    another parabolic bump: ``amplitude`` A, ``center`` c, ``half_width`` w of
+    :func:`bump_topography`; below, 0.2 is A and 10 is c).
 
     h solves the Bernoulli relation h + q^2/(2 g h^2) + Z(x) = E.  With
     E_out = h_out + q^2/(2 g h_out^2), h_c = (q^2/g)^(1/3), E_c = 1.5 h_c + 0.2:
@@ -275,16 +283,16 @@ def bump_steady(x, q, h_out, g=9.81):
     (transcritical, no shock); q = 0.18, h_out = 0.33 (shock near x = 11.66).
     """
     x = np.asarray(x, dtype=np.float64)
-    q, h_out, g, hc, e_out, e_c = _bump_regime(q, h_out, g)
-    z = bump_topography(x)
+    q, h_out, g, hc, e_out, e_c = _bump_regime(q, h_out, g, amplitude)
+    z = bump_topography(x, amplitude, center, half_width)
     if e_out >= e_c:
         h = _bernoulli_root(e_out - z, q, g, "sub")
     else:
-        xs = bump_shock_position(q, h_out, g)
+        xs = bump_shock_position(q, h_out, g, amplitude, center, half_width)
         h = _bernoulli_root(e_c - z, q, g, "sub")
-        down = x > 10.0
+        down = x > float(center)
         h = np.where(down, _bernoulli_root(e_c - z, q, g, "super"), h)
-        h = np.where(x == 10.0, hc, h)
+        h = np.where(x == float(center), hc, h)
         if xs is not None:
             after = x >= xs
             h = np.where(after, _bernoulli_root(e_out - z, q, g, "sub"), h)
@@ -387,6 +395,18 @@ def step_dam_break_states(h_left, h_right, z_step, g=9.81):
     return dict(h1=h1, u1=u1, h2=h2, u2=u2, s=h2 * u2 / (h2 - hr))
 
 
+def _left_of_step(xi, h, u, hl, st, g):
+    """Fill ``h``, ``u`` left of the step (``xi = (x - x_step)/t < 0``) in place: the
+    1-rarefaction ``h = (2 c_l - xi)^2 / (9 g)``, ``u = 2 (c_l + xi) / 3`` on ``-c_l <= xi <=
+    u1 - c1``, then ``(h1, u1)`` of the states ``st`` up to the step."""
+    cl, c1 = math.sqrt(g * hl), math.sqrt(g * st["h1"])
+    m = (xi >= -cl) & (xi <= st["u1"] - c1)
+    h[m] = (2.0 * cl - xi[m]) ** 2 / (9.0 * g)
+    u[m] = 2.0 / 3.0 * (cl + xi[m])
+    m = (xi > st["u1"] - c1) & (xi < 0.0)
+    h[m], u[m] = st["h1"], st["u1"]
+
+
 def step_dam_break(x, t, h_left, h_right, z_step, x_step=0.0, g=9.81):
     """Dam break over the bottom step :func:`step_topography` -> ``(h, hu)`` at time ``t``:
     the rarefaction ``h = (2 c_l - xi)^2 / (9 g)`` on ``-c_l <= xi <= u1 - c1``, ``(h1, u1)``
@@ -401,19 +421,141 @@ def step_dam_break(x, t, h_left, h_right, z_step, x_step=0.0, g=9.81):
         h = np.where(x >= x_step, hr, hl).astype(np.float64)
         return _arrays(h, np.zeros_like(h))
     st = step_dam_break_states(hl, hr, z_step, g)
-    cl, c1 = math.sqrt(g * hl), math.sqrt(g * st["h1"])
     xi = (x - float(x_step)) / t
     h = np.full_like(xi, hl)
     u = np.zeros_like(xi)
-    m = (xi >= -cl) & (xi <= st["u1"] - c1)
-    h[m] = (2.0 * cl - xi[m]) ** 2 / (9.0 * g)
-    u[m] = 2.0 / 3.0 * (cl + xi[m])
-    m = (xi > st["u1"] - c1) & (xi < 0.0)
-    h[m], u[m] = st["h1"], st["u1"]
+    _left_of_step(xi, h, u, hl, st, g)
     m = (xi >= 0.0) & (xi < st["s"])
     h[m], u[m] = st["h2"], st["u2"]
     m = xi >= st["s"]
     h[m], u[m] = hr, 0.0
+    return _arrays(h, h * u)
+
+
+def _step_root(e, q, g, branch):
+    """Scalar root ``h`` of ``h + q^2 / (2 g h^2) = e`` on ``branch`` (``e`` itself for ``q = 0``)."""
+    if q == 0.0:
+        return float(e)
+    return float(_bernoulli_root(np.array([e]), q, g, branch)[0])
+
+
+def step_dam_break_general_states(h_left, h_right, z_step, g=9.81):
+    """States of the dam break over a bottom step of either sign, wet (``h_right > 0``) or
+    dry (``h_right = 0``) downstream, water at rest: ``h_left`` on ``Z = 0`` (x < 0),
+    ``h_right`` on ``Z = z_step`` (x > 0), ``h_left > h_right + max(z_step, 0)``, with the
+    energy-conserving step relation of the smooth limit (``q`` and ``E = h + q^2/(2 g h^2) +
+    Z`` continuous at the step; Alcrudo & Benkhaldoun 2001, LeFloch & Thanh 2007). In every
+    kind a 1-rarefaction from ``h_left`` reaches ``(h1, u1)`` just left of the step:
+
+    - ``"sub"``: subcritical on both sides, ``(h2, u2)`` past the step, a 2-shock into
+      ``h_right`` (:func:`step_dam_break_states`);
+    - ``"choked"`` (up-step): critical on the step's top, ``E1 - z_step = 1.5 h_c(q)``,
+      ``(h2, u2) = (h_c, q / h_c)``; a 1-rarefaction centred at the step follows;
+    - ``"critical_edge"`` (down-step): Ritter's critical state ``h1 = 4 h_left / 9`` at the
+      upper edge, carried down the step on the supercritical branch to ``(h2, u2)``.
+
+    Past a choked or critical step, the 1-wave from ``(h2, u2)`` meets the 2-shock into
+    ``h_right`` at ``(h3, u3)`` (``kind`` gets ``"_fan"`` for a rarefaction, ``"_shock"``
+    for a 1-shock moving downstream at ``s1``), or reaches the dry front at ``J = u2 + 2
+    sqrt(g h2)`` (``"_dry"``). -> ``dict(kind, h1, u1, h2, u2, [h3, u3, s1, J, fan_from,
+    fan_to], s)`` (``s`` the 2-shock's speed, None onto a dry bed). ``ValueError`` where
+    the 1-shock would move upstream (not covered)."""
+    hl, hr, dz, g = float(h_left), float(h_right), float(z_step), float(g)
+    if not (hl > 0.0 and hr >= 0.0):
+        raise ValueError(f"step dam break needs h_left > 0 and h_right >= 0, got {hl}, {hr}")
+    if not hl > hr + max(dz, 0.0):
+        raise ValueError(f"step dam break needs h_left > h_right + max(z_step, 0), got "
+                         f"h_left={hl}, h_right={hr}, z_step={dz}")
+    if hr > 0.0:
+        try:
+            st = step_dam_break_states(hl, hr, dz, g)
+            return dict(kind="sub", s1=None, **st)
+        except ValueError:
+            pass
+    cl = math.sqrt(g * hl)
+
+    def left(h1):                      # the 1-rarefaction: u + 2 sqrt(g h) = 2 c_l
+        return 2.0 * (cl - math.sqrt(g * h1))
+
+    if dz > 0.0:                       # choked: critical on the step's top
+        def excess(h1):
+            q = h1 * left(h1)
+            return h1 + q * q / (2.0 * g * h1 * h1) - dz - 1.5 * _critical_depth(q, g)
+        lo, hi = _bisect(lambda h: -excess(h), 4.0 * hl / 9.0, hl)
+        h1 = 0.5 * (lo + hi)
+        q = h1 * left(h1)
+        h2 = _critical_depth(q, g)
+        kind = "choked"
+    else:                              # Ritter's critical state at the upper edge
+        h1 = 4.0 * hl / 9.0
+        q = h1 * left(h1)
+        h2 = _step_root(1.5 * h1 - dz, q, g, "super")
+        kind = "critical_edge"
+    u1, u2 = left(h1), q / h2
+    c2 = math.sqrt(g * h2)
+    J = u2 + 2.0 * c2                  # the 1-rarefaction from (h2, u2): u + 2 c = J
+    out = dict(kind=kind, h1=h1, u1=u1, h2=h2, u2=u2, J=J, fan_from=u2 - c2, s1=None)
+    if hr == 0.0:
+        out.update(kind=kind + "_dry", h3=0.0, u3=J, fan_to=J, s=None)
+        return out
+
+    def one_wave(h3):                  # u behind the 1-wave from (h2, u2)
+        if h3 <= h2:
+            return u2 + 2.0 * (c2 - math.sqrt(g * h3))
+        return u2 - (h3 - h2) * math.sqrt(0.5 * g * (1.0 / h3 + 1.0 / h2))
+    hi = 2.0 * max(hl, h2)
+    lo, hi = _bisect(lambda h: one_wave(h) - _shock_speed_locus(h, hr, g), hr * (1.0 + 1e-12), hi)
+    h3 = 0.5 * (lo + hi)
+    u3 = one_wave(h3)
+    if h3 <= h2:
+        out.update(kind=kind + "_fan", fan_to=u3 - math.sqrt(g * h3))
+    else:
+        s1 = u2 - math.sqrt(g * h3 * (h3 + h2) / (2.0 * h2))
+        if s1 <= 0.0:
+            raise ValueError(f"step dam break (h_left={hl}, h_right={hr}, z_step={dz}): the "
+                             "1-shock past the step would move upstream; not covered")
+        out.update(kind=kind + "_shock", s1=s1)
+    out.update(h3=h3, u3=u3, s=h3 * u3 / (h3 - hr))
+    return out
+
+
+def step_dam_break_general(x, t, h_left, h_right, z_step, g=9.81):
+    """Dam break over a step at ``x = 0`` of either sign, wet or dry downstream
+    (:func:`step_dam_break_general_states`) -> ``(h, hu)`` at time ``t``; the step itself
+    (``x = 0``) belongs to the right, as in :func:`step_dam_break`, which this equals where
+    that one applies. Valid until the waves reach the ends of the domain."""
+    x = np.asarray(x, dtype=np.float64)
+    t, hl, hr = float(t), float(h_left), float(h_right)
+    if t < 0.0:
+        raise ValueError("t must be non-negative")
+    if t == 0.0:
+        h = np.where(x >= 0.0, hr, hl).astype(np.float64)
+        return _arrays(h, np.zeros_like(h))
+    st = step_dam_break_general_states(hl, hr, z_step, g)
+    if st["kind"] == "sub":
+        return step_dam_break(x, t, hl, hr, z_step, 0.0, g)
+    xi = x / t
+    h = np.where(xi >= 0.0, hr, hl).astype(np.float64)
+    u = np.zeros_like(h)
+    _left_of_step(xi, h, u, hl, st, g)
+    right = xi >= 0.0
+    if st["kind"].endswith("_shock"):
+        m = right & (xi < st["s1"])
+        h[m], u[m] = st["h2"], st["u2"]
+        m = right & (xi >= st["s1"]) & (xi < st["s"])
+        h[m], u[m] = st["h3"], st["u3"]
+        return _arrays(h, h * u)
+    m = right & (xi < st["fan_from"])
+    h[m], u[m] = st["h2"], st["u2"]
+    m = right & (xi >= st["fan_from"]) & (xi <= st["fan_to"])
+    c = (st["J"] - xi[m]) / 3.0                 # u - c = xi, u + 2 c = J
+    h[m], u[m] = c * c / g, xi[m] + c
+    m = right & (xi > st["fan_to"])
+    if st["kind"].endswith("_dry"):
+        h[m], u[m] = 0.0, 0.0
+    else:
+        m &= xi < st["s"]
+        h[m], u[m] = st["h3"], st["u3"]
     return _arrays(h, h * u)
 
 
