@@ -196,6 +196,55 @@ def _ritter_errors(p, x, h, hu, Z, t, history):
             "film_speed": _film_speed(h, hu, p["h_left"], p["h_left"])}
 
 
+# ------------------------------------------------------------------ sharp small features
+PERTURBATION_REFERENCE_N = 25600      # the fine reference's cells (8x the table's largest n)
+_perturbation_reference = {}
+
+
+def _draw_perturbation(rng, k):
+    width = float(rng.uniform(10.0, 40.0)) * 2.0 / 400.0       # 10-40 spacings at n = 400
+    xc = float(rng.uniform(0.6, 0.9))
+    x_left = xc + 0.5 * width + float(rng.uniform(0.05, 0.2))
+    return {"bump_height": float(rng.uniform(0.3, 0.8)), "bump_center": xc, "bump_width": width,
+            "amplitude": float(10.0 ** rng.uniform(-3.0, -2.0)), "x_left": x_left,
+            "x_right": x_left + 0.1}
+
+
+def _perturbation_bed(p):
+    A, c, w = p["bump_height"], p["bump_center"], p["bump_width"]
+    return lambda x: np.where(np.abs(x - c) < 0.5 * w,
+                              0.5 * A * (1.0 + np.cos(2.0 * np.pi * (x - c) / w)), 0.0)
+
+
+def _perturbation_scene(p):
+    Z = _perturbation_bed(p)
+    a, lo, hi = p["amplitude"], p["x_left"], p["x_right"]
+    return dict(domain=(0.0, 2.0), t_end=0.2, bc="transmissive", topography=Z,
+                h0=lambda x: 1.0 + np.where((x > lo) & (x < hi), a, 0.0) - Z(x),
+                hu0=lambda x: np.zeros_like(x))
+
+
+def perturbation_reference(p):
+    """``H`` on ``PERTURBATION_REFERENCE_N`` cells at ``t_end``: Clawpack order 2 where pyclaw
+    is installed, else this package's order 2 with ``balance="moving"`` (cached per member)."""
+    from .peer import peer_available
+    key = tuple(sorted(p.items()))
+    if key not in _perturbation_reference:
+        scene = _perturbation_scene(p)
+        if peer_available()[0]:
+            x, h, hu, Z, *_ = _run_peer(scene, PERTURBATION_REFERENCE_N, 0.0)
+        else:
+            x, h, hu, Z, *_ = _run_sphsw(scene, PERTURBATION_REFERENCE_N, {"balance": "moving"}, 0.0)
+        _perturbation_reference[key] = h + Z
+    return _perturbation_reference[key]
+
+
+def _perturbation_errors(p, x, h, hu, Z, t, history):
+    from .reference import cell_means
+    ref = cell_means(perturbation_reference(p), (0.0, 2.0), len(x))
+    return {"error": float(np.sum(np.abs(h + Z - ref)) / np.sum(np.abs(ref - 1.0)))}
+
+
 FAMILIES = {f.name: f for f in (
     Family("steps", "dam breaks over up- and down-steps of 5-60 % of the upstream depth, wet "
            "and dry downstream (exact.step_dam_break_general)", "L1(h)",
@@ -212,6 +261,11 @@ FAMILIES = {f.name: f for f in (
     Family("bowls", "Thacker's planar oscillation in parabolic bowls of random (a, h0, swing "
            "0.2-0.5 a), one period (exact.thacker_planar)", "L1(h)",
            _draw_bowl, _bowl_scene, _bowl_errors, extras=("film_speed",)),
+    Family("perturbations", "a small square hump (1e-3 to 1e-2) on a lake at rest crossing a "
+           "cosine bump 10-40 spacings of n = 400 wide, t = 0.2, against the cell means of a "
+           f"reference on {PERTURBATION_REFERENCE_N} cells (Clawpack order 2, or balance=moving)",
+           "relative L1 of H - H0", _draw_perturbation, _perturbation_scene,
+           _perturbation_errors),
     Family("dry_dam_breaks", "Ritter's dam break onto a dry flat bed, random depth "
            "(exact.dam_break)", "L1(h)", _draw_ritter, _ritter_scene, _ritter_errors,
            extras=("film_speed",)),
