@@ -250,9 +250,9 @@ FAMILIES = {f.name: f for f in (
            "and dry downstream (exact.step_dam_break_general)", "L1(h)",
            _draw_step, _step_scene, _step_errors),
     Family("jumps", "transcritical flows with a stationary jump over the Goutal-Maurel bump "
-           "and random parabolic bumps, t = 200 (exact.bump_steady)",
+           "and random parabolic bumps, t = 400 (exact.bump_steady)",
            f"L1(h) away from the jump (|x - x_s| > {JUMP_MARGIN})",
-           _draw_jump, lambda p: _bump_scene(p, 200.0), _jump_errors, lag=STEADY_LAG,
+           _draw_jump, lambda p: _bump_scene(p, 400.0), _jump_errors, lag=STEADY_LAG,
            extras=("residual", "jump_spacings")),
     Family("sonic", "transcritical flows without a jump over the Goutal-Maurel bump and random "
            "parabolic bumps, t = 100 (exact.bump_steady)", "L1(h)",
