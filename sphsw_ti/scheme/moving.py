@@ -24,9 +24,10 @@ from .records import Record
 class MovingBalance(PairScheme):
     """The fully well-balanced scheme, ``balance="moving"``."""
 
-    def __init__(self, choices, fields):
+    def __init__(self, choices, fields, halving_guard="all"):
         super().__init__(choices, fields)
         real = self.real
+        self.halving_guard = halving_guard          # which carries _guards_halving checks
         # Newton on the Bernoulli relation stops below this relative step
         self.newton_tol = 4.0 * self.eps
         self.State = Record(real, ("h", "H", "u", "Z", "c"))
@@ -254,19 +255,36 @@ class MovingBalance(PairScheme):
         ``Phi_M = F^q + g (h_M^2 - h*_M^2) / 2``, which keeps the lake at rest with wet and dry
         areas and ``h >= 0`` and satisfies a semi-discrete energy inequality.
         """
+        both_wet = True
+        if ti.static(not self.wet):
+            both_wet = (state_L.h > self.real(self.shore_depth)
+                        and state_R.h > self.real(self.shore_depth))
+        wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R, corr_L, corr_R = self.steady_pair(
+            k, state_L, state_R, slopes_L, slopes_R, both_wet)
+        if wb == 0:                                   # the hydrostatic reconstruction
+            hs_L, hs_R, corr_L, corr_R = self.hydrostatic(state_L.h, state_L.H, state_L.Z,
+                                                          state_R.h, state_R.H, state_R.Z)
+        F_h, left, right = self.pair_flux(wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R,
+                                          corr_L, corr_R)
+        return self.Pair.type(mass=F_h, left=left, right=right)
+
+    @ti.func
+    def steady_pair(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R, carry):
+        """The pair reconstructed along its steady state where ``carry`` (``pair``'s first
+        case) -> ``(wb, h*_L, h*_R, u*_L, u*_R, h~_L, h~_R, q~_L, q~_R, corr_L, corr_R)``:
+        ``wb = 1`` where both members are in one regime and the steady state through the pair
+        exists, ``corr`` the sources ``f^q(U) - f^q(U*)`` (without ``_energy_fix``, which
+        ``pair_flux`` adds); ``wb = 0`` and the members' own values otherwise."""
         g = self.real(self.g_value)
-        h_L, H_L, u_L, Z_L = state_L.h, state_L.H, state_L.u, state_L.Z
-        h_R, H_R, u_R, Z_R = state_R.h, state_R.H, state_R.u, state_R.Z
+        h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
+        h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
         hs_L, hs_R, us_L, us_R = h_L, h_R, u_L, u_R
         ht_L, ht_R, qt_L, qt_R = h_L, h_R, h_L * u_L, h_R * u_R
         corr_L = ti.cast(0.0, self.real)
         corr_R = ti.cast(0.0, self.real)
         wb = 0
         sub = 0
-        both_wet = True
-        if ti.static(not self.wet):
-            both_wet = h_L > self.real(self.shore_depth) and h_R > self.real(self.shore_depth)
-        if both_wet:
+        if carry:
             q_L, q_R = h_L * u_L, h_R * u_R
             gh3_L = g * h_L * h_L * h_L
             gh3_R = g * h_R * h_R * h_R
@@ -283,11 +301,11 @@ class MovingBalance(PairScheme):
                 if Zt_L != Zt_R:
                     if (Zt_L < Zt_R) == (sub == 1):
                         hs_L, ok = self._carry(ht_L, qt_L, Zt_R - Zt_L, sub)
-                        if 2.0 * hs_L < ht_L and qt_L != 0.0:
+                        if 2.0 * hs_L < ht_L and qt_L != 0.0 and self._guards_halving(sub):
                             ok = 0      # halved: r = h/h* - 1 > 1 in _energy_fix (docs §8)
                     else:
                         hs_R, ok = self._carry(ht_R, qt_R, Zt_L - Zt_R, sub)
-                        if 2.0 * hs_R < ht_R and qt_R != 0.0:
+                        if 2.0 * hs_R < ht_R and qt_R != 0.0 and self._guards_halving(sub):
                             ok = 0
                     if sub == 0 and ok == 1:
                         # supercritical: the higher member always carries down, but the steady
@@ -312,17 +330,43 @@ class MovingBalance(PairScheme):
                         corr_L += self._momentum(ht_L, qt_L) - self._momentum(hs_L, qt_L)
                     if hs_R != ht_R:
                         corr_R += self._momentum(ht_R, qt_R) - self._momentum(hs_R, qt_R)
-        if wb == 0:                                   # the hydrostatic reconstruction
-            z_top = ti.max(Z_L, Z_R)
-            hs_L = ti.max(0.0, H_L - z_top)
-            hs_R = ti.max(0.0, H_R - z_top)
-            corr_L = 0.5 * g * (h_L * h_L - hs_L * hs_L)
-            corr_R = 0.5 * g * (h_R * h_R - hs_R * hs_R)
+        return wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R, corr_L, corr_R
+
+    @ti.func
+    def _guards_halving(self, sub):
+        """Whether a carry that more than halves a moving member's depth falls back to the
+        hydrostatic pair (docs §8: thin fast films carried down a steep bed): always, or with
+        ``halving_guard="super"`` (``balance="auto"``, which carries no films) only
+        supercritical carries."""
+        out = True
+        if ti.static(self.halving_guard == "super"):
+            out = sub == 0
+        return out
+
+    @ti.func
+    def hydrostatic(self, h_L, H_L, Z_L, h_R, H_R, Z_R):
+        """The hydrostatic reconstruction of Audusse et al. (2004) of the members ``(h, H, Z)``
+        -> ``(h*_L, h*_R, corr_L, corr_R)``: ``h* = max(0, H - max Z)``, ``corr = g (h^2 -
+        h*^2) / 2`` (``pair``'s fallback, on the members' own states)."""
+        g = self.real(self.g_value)
+        z_top = ti.max(Z_L, Z_R)
+        hs_L = ti.max(0.0, H_L - z_top)
+        hs_R = ti.max(0.0, H_R - z_top)
+        corr_L = 0.5 * g * (h_L * h_L - hs_L * hs_L)
+        corr_R = 0.5 * g * (h_R * h_R - hs_R * hs_R)
+        return hs_L, hs_R, corr_L, corr_R
+
+    @ti.func
+    def pair_flux(self, wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R, corr_L, corr_R):
+        """``(F^h, Phi_L, Phi_R)`` from the reconstructed states ``U*``: the flux ``F(U*_L,
+        U*_R)``, ``Phi_M = F^q + corr_M``, plus each carried member's ``_energy_fix`` where
+        ``wb = 1``."""
+        g = self.real(self.g_value)
         F_h, F_q = self.flux(hs_L, us_L, ti.sqrt(g * hs_L), hs_R, us_R, ti.sqrt(g * hs_R), g)
         if wb == 1:
             corr_L += self._energy_fix(ht_L, qt_L, hs_L, us_L, F_h, F_q)
             corr_R += self._energy_fix(ht_R, qt_R, hs_R, us_R, F_h, F_q)
-        return self.Pair.type(mass=F_h, left=F_q + corr_L, right=F_q + corr_R)
+        return F_h, F_q + corr_L, F_q + corr_R
 
     # ------------------------------------------------------------ a particle's sums
     @ti.func
