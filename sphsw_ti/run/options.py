@@ -27,7 +27,7 @@ LIMITERS = ("minmod", "mc", "van_albada")            # scheme.limiters.LIMITERS
 INTEGRATORS = ("euler", "ssprk2", "ssprk3", "hancock")   # stepping.integrators.STAGE_WEIGHTS
 PREDICTED = ("hancock",)                             # stepping.integrators.PREDICTED
 ASSEMBLIES = ("window", "particle")                  # assembly.ASSEMBLIES
-BALANCES = ("rest", "moving")                        # scheme.BALANCES
+BALANCES = ("rest", "moving", "auto")                      # scheme.BALANCES
 DTYPES = ("f64", "f32")
 LOOPS = ("auto", "serial", "parallel")
 # What a scene may have compiled away (``specialize``); each gives the same bits as the general path.
@@ -131,7 +131,9 @@ class Options:
     - ``balance``: ``"rest"`` (the poster's source: the lake at rest is kept to round-off) |
       ``"moving"`` (a fully well-balanced hydrodynamic reconstruction along each pair: moving
       steady states ``hu = q``, ``u^2/2 + g (h + Z) = B`` are kept too, at both orders;
-      ``docs/fully_well_balanced.md``).
+      ``docs/fully_well_balanced.md``) | ``"auto"`` (per pair: the moving balance's pair at bed
+      jumps and steady flows between deep members, the rest balance's elsewhere;
+      ``scheme/auto.py``; keeps both).
     - ``bore_limiter``: order 2's limiter where three particles straddle a moving bore (steep,
       wet on both sides, compressive, not stationary: ``PairScheme.moving_bore``), a name
       as for ``limiter`` or ``None`` / ``"none"`` (``limiter`` everywhere). The default ``"minmod"``

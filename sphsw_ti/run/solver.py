@@ -44,7 +44,7 @@ class Choices:
     bore_limiter: object            # order 2: the limiter at moving bores, or None
     order: int
     integrator: str                 # the one that runs (never "auto")
-    balance: str                    # "rest" | "moving"
+    balance: str                    # "rest" | "moving" | "auto"
     banks: bool
     fraction_cap: object            # the tall-bottom fraction bound, or None
     g: float
