@@ -34,10 +34,10 @@ def test_bench_smoke(tmp_path, monkeypatch):
     assert [int(r["n"]) for r in rows] == [100, 200]
     assert all(r["status"] == "ok" for r in rows)
     l1 = [float(r["L1"]) for r in rows]
-    # measured 5.4608e-3, 2.7226e-3 (MUSCL-Hancock, the default on this wet scene, with minmod
-    # at the moving bore); 5.0562e-3, 2.5094e-3 with bore_limiter=None (8% better: the bore
-    # limiter's cost on Stoker, a finding); 5.9999e-3, 3.0496e-3 with SSP-RK2 and MC
-    assert l1 == pytest.approx([5.46e-3, 2.72e-3], rel=0.03), l1
+    # measured 4.7068e-3, 2.3263e-3 (MUSCL-Hancock, the default on this wet scene, unclipped
+    # midpoints, MC everywhere); 5.4608e-3, 2.7226e-3 with the clipped midpoints and minmod at
+    # the moving bore; 5.9999e-3, 3.0496e-3 with SSP-RK2 and MC
+    assert l1 == pytest.approx([4.71e-3, 2.33e-3], rel=0.03), l1
     for r in rows:
         steps, n = int(r["steps"]), int(r["n"])
         assert steps > 0 and n * steps / float(r["warm_s"]) < FASTEST, r

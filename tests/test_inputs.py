@@ -45,7 +45,7 @@ BAD = [
     (dict(kernel="gauss"), "kernel must be one of ['bell', 'cubic_spline', 'wendland_c2']"),
     (dict(kappa=1.0), "kappa must be in (1, 16], got 1.0"),
     (dict(bore_limiter="superbee"), "bore_limiter must be one of ['mc', 'minmod', 'van_albada'], "
-                                    "'none' (None) or your own ti.func, got 'superbee'"),
+                                    "'auto', 'none' (None) or your own ti.func, got 'superbee'"),
     (dict(integrator="rk4"), "integrator must be one of ['auto', 'euler', 'hancock', 'ssprk2', 'ssprk3']"),
     (dict(arch="tpu"), "arch must be one of ['auto', 'cpu', 'cuda', 'vulkan'], got 'tpu'"),
     (dict(dtype="f16"), "dtype must be one of ['f32', 'f64'], got 'f16'"),

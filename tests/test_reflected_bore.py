@@ -9,8 +9,9 @@ reflected as a bore of exact height (random depth and Froude number).
 The MC limiter (the default) leaves a post-shock oscillation behind a moving bore whose
 amplitude does not shrink with n (the TV excess stays 13-16% at n = 400-3200 for both balances
 on the reflected bore, 19-47% behind wall bores); order 2 therefore takes ``bore_limiter``
-(minmod) on the particles that straddle a moving bore (``PairScheme.moving_bore``).
-``bore_limiter=None`` (MC everywhere) is held as a strict xfail: the tests can fail.
+(minmod) on the particles that straddle a moving bore (``PairScheme.moving_bore``) with SSP-RK
+stages; MUSCL–Hancock's unclipped midpoint values need none (``bore_limiter="auto"``).
+SSP-RK2 with ``bore_limiter=None`` (MC everywhere) is held as a strict xfail: the tests can fail.
 """
 import sys
 from pathlib import Path
@@ -52,10 +53,15 @@ def test_reflected_bore_total_variation_converges(reference, balance, options):
     assert finer["osc"] < 0.7 * coarse["osc"]
 
 
-@pytest.mark.parametrize("options", [{}, pytest.param({"bore_limiter": None}, marks=MC_EVERYWHERE)])
+@pytest.mark.parametrize("options", [
+    {}, {"integrator": "ssprk2"},
+    pytest.param({"integrator": "ssprk2", "bore_limiter": None}, marks=MC_EVERYWHERE)])
 def test_a_wall_bore_has_no_post_shock_oscillation(options):
     """Random depth and Froude number (sub- and supercritical inflow): the TV of h behind the
-    reflected bore within 3% of the exact jump at n = 800 (MC everywhere: 20-37%)."""
+    reflected bore within 3% of the exact jump at n = 800 (SSP-RK2 with MC everywhere: 20-37%).
+    The default on this wet scene is MUSCL–Hancock with MC everywhere (``bore_limiter="auto"``:
+    its unclipped midpoints leave no oscillation; measured +1.76, +1.23, +2.92%); SSP-RK2 takes
+    minmod at the bore (+0.94, +2.00, +2.18% with Hancock's clipped midpoints before)."""
     rng = np.random.default_rng(11)
     for h0, froude in zip(rng.uniform(0.3, 2.0, 3), rng.uniform(0.3, 1.5, 3)):
         excess = rb.wall_bore_tv_excess(h0, froude, 800, **options)

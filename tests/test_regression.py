@@ -32,16 +32,19 @@ REL = 0.03
 PINNED_L1 = {
     # 3.155737e-05 before the characteristic open ends (docs/open_boundaries.md), 3.361723e-05
     # with them (6.5% worse, a finding); 3.8% better again with the order-2 continued ghosts
-    "bump_subcritical": 2.938383e-05,     # 3.233943e-05 with SSP-RK2
-    "bump_transcritical": 4.040864e-05,   # 3.985427e-05 with SSP-RK2
+    # 2.938383e-05 before MUSCL–Hancock's unclipped midpoints (docs/scheme_notes.md §2e)
+    "bump_subcritical": 2.258082e-05,     # 3.233943e-05 with SSP-RK2
+    "bump_transcritical": 3.495052e-05,   # 3.985427e-05 with SSP-RK2; 4.040864e-05 clipped
     # 3.613605e-04 before the open ends, 3.607438e-04 with them; +0.15% with the continued ghosts
     # 3.492406e-04 before the bore limiter
-    "bump_transcritical_shock": 3.498604e-04,     # 3.612893e-04 with SSP-RK2
+    # 3.498604e-04 with the clipped midpoints and minmod at moving bores (+0.08% now)
+    "bump_transcritical_shock": 3.501333e-04,     # 3.612893e-04 with SSP-RK2
     "ritter": 7.878314e-04,
     # 1.308988e-03 before the bore limiter (minmod on the particles at the moving bore): 6.2%
     # worse, a finding (its direct run to t = 3 without the case's output times: 1.298e-3
     # against 1.306e-3; the TV excess over the exact solution 3.0% either way)
-    "stoker": 1.390021e-03,          # 1.616999e-03 with SSP-RK2
+    # 1.390021e-03 before the unclipped midpoints, which need no bore limiter (10% better)
+    "stoker": 1.250566e-03,          # 1.616999e-03 with SSP-RK2
     # 1.129544e-04 before the pair-fraction bound over tall bottoms (docs/tall_topography.md):
     # 23% worse at n = 400, a finding
     "thacker": 1.386745e-04,         # 1.392136e-04 before the bore limiter
@@ -53,7 +56,8 @@ PINNED_L1 = {
     "macdonald_subcritical": 1.115085e-05,
     "macdonald_supercritical": 1.466350e-05,
     # mostly the jump; 4.276137e-04 before the bore limiter (+1.8%: the jump moves into place)
-    "macdonald_transcritical": 4.354854e-04,
+    # 4.341474e-04 before the unclipped midpoints without the bore limiter
+    "macdonald_transcritical": 4.244143e-04,
     # 2.631085e-03 with the first form of the tall-bottom bound; 2.521324e-03 before the bore
     # limiter
     "sampson": 2.521812e-03,
@@ -61,7 +65,7 @@ PINNED_L1 = {
 LAKE_AT_REST_L1 = 1e-15          # measured 5.3e-17: the lake at rest is kept to round-off
 # LeVeque's perturbation has no exact solution: the crest max(H) - 1 of the waves at t_end
 # (0.01 initially; numerical diffusion lowers it, so an accuracy loss shows here)
-LEVEQUE_CREST = 5.641447e-03          # 5.741052e-03 with SSP-RK2
+LEVEQUE_CREST = 5.714282e-03          # 5.741052e-03 with SSP-RK2; 5.641447e-03 clipped
 # rain on a slope has no closed-form depth: the last particle's discharge hu at t_end (the
 # outflow at steady state is rate x length = 0.05, tested in test_friction.py); 5.000000e-02
 # with flat open-end ghosts (the particle at x = L - dx/2 carries R x = 4.99375e-02): its error

@@ -134,8 +134,10 @@ class Options:
       ``docs/fully_well_balanced.md``).
     - ``bore_limiter``: order 2's limiter where three particles straddle a moving bore (steep,
       wet on both sides, compressive, not stationary: ``PairScheme.moving_bore``), a name
-      as for ``limiter`` or ``None`` / ``"none"`` (``limiter`` everywhere). The default ``"minmod"``
-      removes MC's post-shock oscillation behind moving bores (docs/fully_well_balanced.md §8).
+      as for ``limiter``, ``None`` / ``"none"`` (``limiter`` everywhere) or ``"auto"``
+      (``bore_limiter_for``: none with MUSCL–Hancock and the rest balance, whose unclipped
+      midpoint values leave no post-shock oscillation; else ``"minmod"``, which removes MC's
+      post-shock oscillation behind moving bores, docs/fully_well_balanced.md §8).
     - ``fraction_cap``: the bound of a pair's fraction over tall bottoms, as a multiple of the
       upwind member's fraction above the pair's higher bottom (docs/tall_topography.md);
       ``None``: no bound (the scheme before it, for comparisons).
@@ -154,7 +156,7 @@ class Options:
     max_retries: int = 16
     banks: bool = True
     balance: str = "rest"
-    bore_limiter: object = "minmod"
+    bore_limiter: object = "auto"
     fraction_cap: float | None = 1.5
     specialize: tuple = field(default=True)
     loop: str = "auto"
@@ -193,9 +195,11 @@ class Options:
         if self.bore_limiter is None or (isinstance(self.bore_limiter, str)
                                          and self.bore_limiter == "none"):
             put("bore_limiter", None)
+        elif isinstance(self.bore_limiter, str) and self.bore_limiter == "auto":
+            pass
         elif isinstance(self.bore_limiter, str) and self.bore_limiter not in LIMITERS:
-            raise ValueError(f"bore_limiter must be one of {sorted(LIMITERS)}, 'none' (None) or "
-                             f"your own ti.func, got {shown(self.bore_limiter)}")
+            raise ValueError(f"bore_limiter must be one of {sorted(LIMITERS)}, 'auto', 'none' "
+                             f"(None) or your own ti.func, got {shown(self.bore_limiter)}")
         else:
             put("bore_limiter", _named_or_object("bore_limiter", self.bore_limiter, LIMITERS,
                                                  check=callable))
@@ -218,6 +222,17 @@ class Options:
         if self.integrator != "auto":
             return self.integrator
         return "hancock" if self.order == 2 and starts_wet else "ssprk2"
+
+    def bore_limiter_for(self, integrator: str):
+        """The limiter at moving bores that runs with ``integrator``: ``bore_limiter``, or for
+        ``"auto"`` none with MUSCL–Hancock and the rest balance (its midpoint values are not
+        clipped to the pair's predicted range and leave no post-shock oscillation with MC: wall
+        bores within 3 % of the exact jump's variation, docs/scheme_notes.md §2e), else
+        ``"minmod"`` (SSP-RK stages, and the moving balance's reconstruction in ``(q, E)``:
+        MC oscillates behind moving bores there, docs/fully_well_balanced.md §8)."""
+        if not (isinstance(self.bore_limiter, str) and self.bore_limiter == "auto"):
+            return self.bore_limiter
+        return None if integrator in PREDICTED and self.balance == "rest" else "minmod"
 
     @classmethod
     def names(cls) -> tuple:

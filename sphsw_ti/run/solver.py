@@ -61,7 +61,8 @@ class Choices:
     def of(cls, options, *, integrator, assembly, reach, bc, flat, wet, fixed_step,
            source=None, sources=None) -> "Choices":
         """The choices of ``options`` (``run.options.Options``) for a scene with these facts."""
-        return cls(flux=options.flux, limiter=options.limiter, bore_limiter=options.bore_limiter,
+        return cls(flux=options.flux, limiter=options.limiter,
+                   bore_limiter=options.bore_limiter_for(integrator),
                    order=options.order, integrator=integrator, balance=options.balance,
                    banks=options.banks, fraction_cap=options.fraction_cap, g=options.g,
                    assembly=assembly, reach=int(reach), bc=tuple(bc),

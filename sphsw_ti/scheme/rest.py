@@ -150,10 +150,17 @@ class RestBalance(PairScheme):
                 smooth = smooth and slopes_L.dry == 0.0 and slopes_R.dry == 0.0
             if smooth:
                 half = self.real(0.5 * k)       # q_L + (k/2) s_L and q_R - (k/2) s_R
-                H_L, H_R = (limiters.between(H_L + half * slopes_L.H, H_L, H_R),
-                            limiters.between(H_R - half * slopes_R.H, H_L, H_R))
-                u_L, u_R = (limiters.between(u_L + half * slopes_L.u, u_L, u_R),
-                            limiters.between(u_R - half * slopes_R.u, u_L, u_R))
+                if ti.static(self.predicted and k == 1):
+                    # MUSCL–Hancock: the predicted state plus half its slope, not clipped to
+                    # the pair's predicted interval; H >= 0 is the one guard kept
+                    H_L = ti.max(H_L + half * slopes_L.H, self.real(0.0))
+                    H_R = ti.max(H_R - half * slopes_R.H, self.real(0.0))
+                    u_L, u_R = u_L + half * slopes_L.u, u_R - half * slopes_R.u
+                else:
+                    H_L, H_R = (limiters.between(H_L + half * slopes_L.H, H_L, H_R),
+                                limiters.between(H_R - half * slopes_R.H, H_L, H_R))
+                    u_L, u_R = (limiters.between(u_L + half * slopes_L.u, u_L, u_R),
+                                limiters.between(u_R - half * slopes_R.u, u_L, u_R))
                 if ti.static(not self.flat):
                     X_L, X_R = (limiters.between(X_L + half * slopes_L.X, X_L, X_R),
                                 limiters.between(X_R - half * slopes_R.X, X_L, X_R))
