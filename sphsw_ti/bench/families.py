@@ -289,14 +289,17 @@ def members(family: Family, draws: int, seed: int) -> list[dict]:
 # ------------------------------------------------------------------ schemes
 def schemes() -> dict[str, dict]:
     """The default (``Options()``) and every named alternative to one of its choices: each
-    other balance, the bore limiter off, van Albada everywhere, and SSP-RK2 / MUSCL–Hancock
-    where the default integrator would pick the other."""
+    other balance, minmod at every moving bore (or the bore limiter off), van Albada
+    everywhere, and SSP-RK2 / MUSCL–Hancock where the default integrator would pick the
+    other."""
     d = Options()
     out = {"default": {}}
     for b in BALANCES:
         if b != d.balance:
             out[f"balance={b}"] = {"balance": b}
-    if d.bore_limiter is not None:
+    if d.bore_limiter == "auto":
+        out["bore_limiter=minmod"] = {"bore_limiter": "minmod"}
+    elif d.bore_limiter is not None:
         out["bore_limiter=none"] = {"bore_limiter": None}
     if d.limiter != "van_albada":
         out["limiter=van_albada"] = {"limiter": "van_albada"}

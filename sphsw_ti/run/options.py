@@ -227,14 +227,15 @@ class Options:
 
     def bore_limiter_for(self, integrator: str):
         """The limiter at moving bores that runs with ``integrator``: ``bore_limiter``, or for
-        ``"auto"`` none with MUSCL–Hancock and the rest balance (its midpoint values are not
-        clipped to the pair's predicted range and leave no post-shock oscillation with MC: wall
-        bores within 3 % of the exact jump's variation, docs/scheme_notes.md §2e), else
+        ``"auto"`` none with MUSCL–Hancock and the rest or auto balance (the rest pairs'
+        midpoint values are not clipped to the pair's predicted range and leave no post-shock
+        oscillation with MC: wall bores within 3 % of the exact jump's variation,
+        docs/scheme_notes.md §2e), else
         ``"minmod"`` (SSP-RK stages, and the moving balance's reconstruction in ``(q, E)``:
         MC oscillates behind moving bores there, docs/fully_well_balanced.md §8)."""
         if not (isinstance(self.bore_limiter, str) and self.bore_limiter == "auto"):
             return self.bore_limiter
-        return None if integrator in PREDICTED and self.balance == "rest" else "minmod"
+        return None if integrator in PREDICTED and self.balance in ("rest", "auto") else "minmod"
 
     @classmethod
     def names(cls) -> tuple:
