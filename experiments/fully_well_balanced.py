@@ -132,9 +132,10 @@ def _next_to_step(x, h, hu, g=9.81):
     return h1, h2, q1, q2, dB, force / (g * STEP["z_step"])
 
 
-def _pyclaw(domain, n, order, topography, h0, t_end, bc):
+def _pyclaw(domain, n, order, topography, h0, t_end, bc, hu0=None):
     """Clawpack classic (f-wave, the augmented Riemann solver sw_aug_1D, van Leer limiter at
-    order 2, cfl 0.9, as sphsw_ti.peer) on ``n`` cells -> ``(x, h, hu)`` at ``t_end``."""
+    order 2, cfl 0.9, as sphsw_ti.peer) on ``n`` cells -> ``(x, h, hu)`` at ``t_end``; at rest
+    initially unless ``hu0`` (a function of x) is given."""
     from clawpack import pyclaw, riemann
     from sphsw_ti.bench.peer import _quiet_stdout
     solver = pyclaw.ClawSolver1D(riemann.sw_aug_1D)
@@ -152,7 +153,7 @@ def _pyclaw(domain, n, order, topography, h0, t_end, bc):
     state.problem_data.update(grav=9.81, dry_tolerance=1e-3, sea_level=0.0)
     xc = state.grid.x.centers
     state.aux[0, :] = topography(xc)
-    state.q[0, :], state.q[1, :] = h0(xc), 0.0
+    state.q[0, :], state.q[1, :] = h0(xc), 0.0 if hu0 is None else hu0(xc)
     claw = pyclaw.Controller()
     claw.solution, claw.solver = pyclaw.Solution(state, dom), solver
     claw.tfinal, claw.num_output_times = t_end, 1

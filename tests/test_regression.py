@@ -18,7 +18,10 @@ The switch of the wet cases from SSP-RK2 to MUSCL–Hancock (half the steps, one
 macdonald_transcritical (+6.7%: the steady state of a one-stage update depends on dt); within
 2% on the others. The bore limiter (minmod on the particles that straddle a moving bore, which
 removes MC's post-shock oscillation) moved stoker by +6.2% (worse, a finding), the others by
-at most 1.8%.
+at most 1.8%. Limiting X there too and leaving out jumps of the bed under a smooth surface
+(issue 22, docs/fully_well_balanced.md §8) moved bump_transcritical_shock by -3.8%, thacker by
+-4.2%, macdonald_transcritical by -1.1%, sampson back to its value before the bore limiter
+(-0.02%), the others by less than 0.03%.
 """
 import numpy as np
 import pytest
@@ -35,8 +38,8 @@ PINNED_L1 = {
     "bump_subcritical": 2.938383e-05,     # 3.233943e-05 with SSP-RK2
     "bump_transcritical": 4.040864e-05,   # 3.985427e-05 with SSP-RK2
     # 3.613605e-04 before the open ends, 3.607438e-04 with them; +0.15% with the continued ghosts
-    # 3.492406e-04 before the bore limiter
-    "bump_transcritical_shock": 3.498604e-04,     # 3.612893e-04 with SSP-RK2
+    # 3.492406e-04 before the bore limiter, 3.498604e-04 before it limited X on raised beds
+    "bump_transcritical_shock": 3.366315e-04,     # 3.612893e-04 with SSP-RK2
     "ritter": 7.878314e-04,
     # 1.308988e-03 before the bore limiter (minmod on the particles at the moving bore): 6.2%
     # worse, a finding (its direct run to t = 3 without the case's output times: 1.298e-3
@@ -44,7 +47,8 @@ PINNED_L1 = {
     "stoker": 1.390021e-03,          # 1.616999e-03 with SSP-RK2
     # 1.129544e-04 before the pair-fraction bound over tall bottoms (docs/tall_topography.md):
     # 23% worse at n = 400, a finding
-    "thacker": 1.386745e-04,         # 1.392136e-04 before the bore limiter
+    # 1.392136e-04 before the bore limiter; 1.386745e-04 before its surface test and its X
+    "thacker": 1.328941e-04,
     "dressler": 4.235392e-03,       # against the asymptotic solution (its own error dominates)
     # before the characteristic open ends: 1.910962e-03, 6.266506e-03, 1.493076e-03; with them
     # (flat ghosts): 9.249124e-04, 7.485225e-04, 9.534468e-04; the order-2 open ends continue
@@ -52,8 +56,9 @@ PINNED_L1 = {
     # with SSP-RK2: 1.124662e-05, 1.456206e-05, 4.009362e-04
     "macdonald_subcritical": 1.115085e-05,
     "macdonald_supercritical": 1.466350e-05,
-    # mostly the jump; 4.276137e-04 before the bore limiter (+1.8%: the jump moves into place)
-    "macdonald_transcritical": 4.354854e-04,
+    # mostly the jump; 4.276137e-04 before the bore limiter (+1.8%: the jump moves into place),
+    # 4.354854e-04 before it limited X on raised beds
+    "macdonald_transcritical": 4.307700e-04,
     # 2.631085e-03 with the first form of the tall-bottom bound; 2.521324e-03 before the bore
     # limiter
     "sampson": 2.521812e-03,

@@ -133,7 +133,8 @@ class Options:
       steady states ``hu = q``, ``u^2/2 + g (h + Z) = B`` are kept too, at both orders;
       ``docs/fully_well_balanced.md``).
     - ``bore_limiter``: order 2's limiter where three particles straddle a moving bore (steep,
-      wet on both sides, compressive, not stationary: ``PairScheme.moving_bore``), a name
+      wet on both sides, a jump of the surface, compressive, not stationary:
+      ``PairScheme.moving_bore``), for every reconstructed variable, a name
       as for ``limiter`` or ``None`` / ``"none"`` (``limiter`` everywhere). The default ``"minmod"``
       removes MC's post-shock oscillation behind moving bores (docs/fully_well_balanced.md §8).
     - ``fraction_cap``: the bound of a pair's fraction over tall bottoms, as a multiple of the

@@ -29,6 +29,7 @@ from ..runtime.fields import SceneValue
 
 # what PairScheme.moving_bore takes for a moving bore (order 2's bore_limiter acts there)
 BORE_JUMP = 0.1           # |h2 - h0| above this fraction of min h: steep
+BORE_SURFACE = 0.5        # |H2 - H0| above this fraction of |h2 - h0|: the surface jumps, not the bed
 BORE_WET = 0.1            # min h above this fraction of max h: wet on both sides, not a shoreline
 BORE_DEPTH = 1e3          # min h above this many shore depths (1e-3 of the deepest initial water)
 BORE_COMPRESSION = 0.5    # u0 - u2 above this fraction of a bore's velocity jump
@@ -114,10 +115,14 @@ class PairScheme:
     def moving_bore(self, st0, st1, st2):
         """Whether three consecutive states straddle a moving bore, where the compressive
         ``limiter`` (MC) leaves a post-shock oscillation that does not shrink with n and
-        ``bore_limiter`` replaces it (docs/fully_well_balanced.md §8). All of:
+        ``bore_limiter`` replaces it for every reconstructed variable of the balance
+        (docs/fully_well_balanced.md §8). All of:
 
         - steep and wet on both sides: ``|h2 - h0| > BORE_JUMP min h``, ``min h > BORE_WET max h``
           and ``min h > BORE_DEPTH shore_depth`` (not a shoreline, not a film);
+        - a jump of the surface: ``|H2 - H0| > BORE_SURFACE |h2 - h0|``, not of the bed under
+          a smooth surface (the wedge of water at a shoreline on a slope, the flow over a
+          steep bed; on a flat bed ``H2 - H0 = h2 - h0``);
         - compressive: ``u0 - u2 > BORE_COMPRESSION |h2 - h0| sqrt(g (h0 + h2) / (2 h0 h2))``, a
           fraction of the velocity jump of a bore between ``h0`` and ``h2`` (Rankine–Hugoniot);
         - moving: ``|q2 - q0| > BORE_SPEED |h2 - h0| sqrt(g (h0 + h2) / 2)``, the jump's speed
@@ -125,14 +130,18 @@ class PairScheme:
 
         Every steady state fails the last (``q0 = q2``; a stationary jump is placed better by
         the limiter), the lake at rest the compression (``u = 0``), and a smooth wave the first
-        unless it steepens to ``BORE_JUMP`` of the depth over two particle spacings."""
+        unless it steepens to ``BORE_JUMP`` of the depth over two particle spacings. Issue 22:
+        without the surface test the particles next to a receding shoreline on a slope (a depth
+        wedge 0.11, 0.27, 0.44 whose thin edge runs faster, u 5.4, 3.7, 3.7: sampson's bowl)
+        passed as a bore."""
         g = self.real(self.g_value)
         h0, h1, h2 = st0.h, st1.h, st2.h
         h_min = ti.min(h0, h1, h2)
         dh = ti.abs(h2 - h0)
         out = False
         if (dh > BORE_JUMP * h_min and h_min > BORE_WET * ti.max(h0, h1, h2)
-                and h_min > BORE_DEPTH * self.real(self.shore_depth)):
+                and h_min > BORE_DEPTH * self.real(self.shore_depth)
+                and ti.abs(st2.H - st0.H) > BORE_SURFACE * dh):
             jump_u = dh * ti.sqrt(g * (h0 + h2) / (2.0 * h0 * h2))
             jump_q = ti.abs(h2 * st2.u - h0 * st0.u)
             out = (st0.u - st2.u > BORE_COMPRESSION * jump_u

@@ -72,8 +72,11 @@ class RestBalance(PairScheme):
     @ti.func
     def slopes_of(self, st0, st1, st2):
         """Order 2: limited slopes of ``(H, u, X)`` at the middle of three consecutive states
-        (``bore_limiter`` for ``H`` and ``u`` where they straddle a moving bore), ``dry`` = 1
-        where the stencil holds a (nearly) dry particle."""
+        (``bore_limiter`` for all three where they straddle a moving bore), ``dry`` = 1
+        where the stencil holds a (nearly) dry particle. ``X`` takes the bore limiter with
+        ``H``: a pair's bed is ``H (1 - X)`` at its reconstructed upwind state, and with MC's
+        ``X`` beside minmod's ``H`` it left ``Z`` across a bore on a raised bed, a momentum
+        source that did not shrink with n (docs/fully_well_balanced.md §8, issue 22)."""
         out = self.Slopes.zero()
         if ti.static(self.order == 2):
             limit = ti.static(self.limiter)
@@ -86,6 +89,7 @@ class RestBalance(PairScheme):
                 if self.moving_bore(st0, st1, st2):
                     out.H = bore(st2.H - st1.H, st1.H - st0.H)
                     out.u = bore(st2.u - st1.u, st1.u - st0.u)
+                    out.X = bore(st2.X - st1.X, st1.X - st0.X)
         return out
 
     @ti.func
