@@ -16,10 +16,11 @@ Pair values: free surface ``H = h + Z`` (``Z`` shifted so that its minimum is 0)
 (1 where ``H = 0``), ``u = hu/h`` (desingularized below ``1e-10 max h0``); dry banks (a dry
 member at or above the wet member's free surface: ``F^H = 0``, ``F^Hu = g H_w^2/2``, the wet
 member's ``X`` and ``H``); at order 2 ``H, u, X`` of both members extrapolated to the pair
-midpoint with limited slopes (mc or minmod of the two one-sided differences; ``H`` and ``u``
-by ``bore_limiter`` where the stencil ``(i-1, i, i+1)`` is a moving bore: ``|h2 - h0| > 0.1
-min h``, ``min h > 0.1 max h``, ``min h > 1e-3 max h0``, ``u0 - u2 > |h2 - h0| sqrt(g (h0 +
-h2) / (2 h0 h2)) / 2``, ``|h2 u2 - h0 u0| > |h2 - h0| sqrt(g (h0 + h2) / 2) / 4``) and clipped to
+midpoint with limited slopes (mc or minmod of the two one-sided differences; ``H``, ``u`` and
+``X`` by ``bore_limiter`` where the stencil ``(i-1, i, i+1)`` is a moving bore: ``|h2 - h0| > 0.1
+min h``, ``min h > 0.1 max h``, ``min h > 1e-3 max h0``, ``|H2 - H0| > |h2 - h0| / 2``,
+``u0 - u2 > |h2 - h0| sqrt(g (h0 + h2) / (2 h0 h2)) / 2``, ``|h2 u2 - h0 u0| > |h2 - h0|
+sqrt(g (h0 + h2) / 2) / 4``) and clipped to
 the pair's interval, except in bank pairs and where a slope stencil holds a particle with
 ``h <= 1e-6 max h0``; the flux (HLL or Rusanov) of the reconstructed states; ``X`` and ``H``
 upwinded by the sign of ``F^H``.
@@ -41,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 # the thresholds are the solver's (the oracle restates the formulas, not the constants)
-from sphsw_ti.scheme.base import BORE_COMPRESSION, BORE_DEPTH, BORE_JUMP, BORE_SPEED, BORE_WET
+from sphsw_ti.scheme.base import (BORE_COMPRESSION, BORE_DEPTH, BORE_JUMP, BORE_SPEED,
+                                  BORE_SURFACE, BORE_WET)
 
 EPS = float(np.finfo(np.float64).eps)
 
@@ -85,14 +87,15 @@ def limiter(name: str, a, b):
     return np.where(same, out, 0.0)
 
 
-def moving_bore(s, h, u):
+def moving_bore(s, h, u, H):
     """Where the stencil ``(i - 1, i, i + 1)`` of particles ``1 .. size - 2`` is a moving bore
-    (the module docstring's five conditions)."""
+    (the module docstring's six conditions)."""
     h0, h1, h2, u0, u2 = h[:-2], h[1:-1], h[2:], u[:-2], u[2:]
     h_min = np.minimum(np.minimum(h0, h1), h2)
     dh = np.abs(h2 - h0)
     ok = (dh > BORE_JUMP * h_min) & (h_min > BORE_WET * np.maximum(np.maximum(h0, h1), h2))
     ok &= h_min > BORE_DEPTH * (1e-6 * s.h_scale)        # BORE_DEPTH shore depths
+    ok &= np.abs(H[2:] - H[:-2]) > BORE_SURFACE * dh      # the surface jumps, not the bed
     with np.errstate(divide="ignore", invalid="ignore"):
         jump_u = dh * np.sqrt(s.g * (h0 + h2) / (2.0 * h0 * h2))
         ok &= u0 - u2 > BORE_COMPRESSION * jump_u
@@ -136,7 +139,7 @@ class Scheme:
     h_scale: float = 1.0        # max h0 of the scene the simulation was built with
     x_ratio: float = 1.5        # X_ij <= x_ratio X*_ij (docs/tall_topography.md); None: off
     balance: str = "rest"       # "moving": moving_rates (docs/fully_well_balanced.md)
-    bore_limiter: str | None = "minmod"     # H and u at moving bores (order 2); None: limiter
+    bore_limiter: str | None = "minmod"     # H, u, X at moving bores (order 2); None: limiter
 
     @property
     def K(self):
@@ -282,11 +285,11 @@ def rates(s: Scheme, h, hu, Z):
     u = velocity(s, he, hue)
     if s.order == 2:           # slopes of (H, u, X) at every particle with both neighbours
         slope = {}
-        bore = moving_bore(s, he, u) if s.bore_limiter is not None else None
+        bore = moving_bore(s, he, u, H) if s.bore_limiter is not None else None
         for name, q in (("H", H), ("u", u), ("X", X)):
             sl = np.zeros_like(q)
             sl[1:-1] = limiter(s.limiter, q[2:] - q[1:-1], q[1:-1] - q[:-2])
-            if bore is not None and name != "X":
+            if bore is not None:
                 sl[1:-1] = np.where(bore, limiter(s.bore_limiter, q[2:] - q[1:-1],
                                                   q[1:-1] - q[:-2]), sl[1:-1])
             slope[name] = sl
