@@ -18,7 +18,10 @@ The switch of the wet cases from SSP-RK2 to MUSCL–Hancock (half the steps, one
 macdonald_transcritical (+6.7%: the steady state of a one-stage update depends on dt); within
 2% on the others. The bore limiter (minmod on the particles that straddle a moving bore, which
 removes MC's post-shock oscillation) moved stoker by +6.2% (worse, a finding), the others by
-at most 1.8%.
+at most 1.8%. Limiting X there too and leaving out jumps of the bed under a smooth surface
+(issue 22, docs/fully_well_balanced.md §8) moved bump_transcritical_shock by -3.8%, thacker by
+-4.2%, macdonald_transcritical by -1.1%, sampson back to its value before the bore limiter
+(-0.02%), the others by less than 0.03%.
 """
 import numpy as np
 import pytest
@@ -47,7 +50,8 @@ PINNED_L1 = {
     "stoker": 1.250566e-03,          # 1.616999e-03 with SSP-RK2
     # 1.129544e-04 before the pair-fraction bound over tall bottoms (docs/tall_topography.md):
     # 23% worse at n = 400, a finding
-    "thacker": 1.386745e-04,         # 1.392136e-04 before the bore limiter
+    # 1.392136e-04 before the bore limiter; 1.386745e-04 before its surface test and its X
+    "thacker": 1.328941e-04,
     "dressler": 4.235392e-03,       # against the asymptotic solution (its own error dominates)
     # before the characteristic open ends: 1.910962e-03, 6.266506e-03, 1.493076e-03; with them
     # (flat ghosts): 9.249124e-04, 7.485225e-04, 9.534468e-04; the order-2 open ends continue

@@ -134,10 +134,11 @@ class Options:
       ``docs/fully_well_balanced.md``) | ``"auto"`` (per pair: the moving balance's pair at bed
       jumps and steady flows between deep members, the rest balance's elsewhere;
       ``scheme/auto.py``; keeps both).
-    - ``bore_limiter``: order 2's limiter where three particles straddle a moving bore (steep,
-      wet on both sides, compressive, not stationary: ``PairScheme.moving_bore``), a name
-      as for ``limiter``, ``None`` / ``"none"`` (``limiter`` everywhere) or ``"auto"``
-      (``bore_limiter_for``: none with MUSCL–Hancock and the rest balance, whose unclipped
+    - ``bore_limiter``: order 2's limiter, for every reconstructed variable, where three
+      particles straddle a moving bore (steep, wet on both sides, a jump of the surface,
+      compressive, not stationary: ``PairScheme.moving_bore``), a name as for ``limiter``,
+      ``None`` / ``"none"`` (``limiter`` everywhere) or ``"auto"`` (``bore_limiter_for``:
+      none with MUSCL–Hancock and the rest or auto balance, whose unclipped
       midpoint values leave no post-shock oscillation; else ``"minmod"``, which removes MC's
       post-shock oscillation behind moving bores, docs/fully_well_balanced.md §8).
     - ``fraction_cap``: the bound of a pair's fraction over tall bottoms, as a multiple of the
