@@ -340,7 +340,7 @@ def _run_peer(scene, n, lag):
         with _quiet_stdout():
             claw.run()
         st = claw.frames[-1].state
-        steps += int(claw.solver.status.get("numsteps", 0))
+        steps += int(getattr(claw.solver, "status", {}).get("numsteps", 0))
         history, q = st.q[0].copy(), st.q.copy()
         h0, hu0, t = (lambda x, q=q: q[0]), (lambda x, q=q: q[1]), lag
     claw = scene_controller(domain, n, 2, topo, h0, hu0, bc, t)
@@ -348,7 +348,7 @@ def _run_peer(scene, n, lag):
         claw.run()
     wall = time.perf_counter() - t0
     st = claw.frames[-1].state
-    steps += int(claw.solver.status.get("numsteps", 0))
+    steps += int(getattr(claw.solver, "status", {}).get("numsteps", 0))
     return (st.grid.x.centers, st.q[0].copy(), st.q[1].copy(), st.aux[0].copy(),
             scene["t_end"], history, {"steps": steps, "wall_s": wall})
 

@@ -28,7 +28,7 @@ MUSCL-Hancock predicts in ``(q, E)`` (a steady stencil or one across a bed jump)
 import taichi as ti
 
 from . import limiters
-from .base import PairScheme
+from .base import BORE_SPEED, PairScheme
 from .moving import MovingBalance
 from .records import Record
 from .rest import RestBalance
@@ -43,8 +43,10 @@ FILM = 1e3
 JUMP = 0.03
 STEADY = 1e-13
 # a pair that is not carried takes the hydrostatic pair at order 2 instead of the rest pair
-# across a shock -- a compression u_L - u_R above SHOCK of sqrt(g (h_L + h_R) / 2) -- where
-# both depths are at least SHORE times the bed's change across the pair (not a shoreline)
+# across a moving shock -- a compression u_L - u_R above SHOCK of sqrt(g (h_L + h_R) / 2) whose
+# speed |dq / dh| is above base.BORE_SPEED of sqrt(g (h_L + h_R) / 2) (a stationary jump keeps
+# the rest pair: the hydrostatic one made the bump's jump 36 % worse) -- where both depths are
+# at least SHORE times the bed's change across the pair (not a shoreline)
 SHOCK = 0.02
 SHORE = 4.0
 
@@ -286,7 +288,7 @@ class AutoBalance(PairScheme):
         """The pair ``(L, L + k)``: carried along its steady state (``_carried``,
         ``MovingBalance.steady_pair``); else across a bed jump the critical state
         (``_critical``); else the rest pair (``_rest_pair``), or the hydrostatic pair at order 2
-        (``_hydrostatic``) across a shock away from shorelines, where the rest pair is not
+        (``_hydrostatic``) across a moving shock away from shorelines, where the rest pair is not
         conservative with ``X < 1`` (a dam break on a raised bed converges to a wrong shock)."""
         g = self.real(self.g_value)
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
@@ -304,7 +306,9 @@ class AutoBalance(PairScheme):
         if wb == 0 and crit == 0:
             rest = 1
             if (u_L - u_R > self.real(SHOCK) * ti.sqrt(0.5 * g * (h_L + h_R))
-                    and ti.min(h_L, h_R) >= self.real(SHORE) * ti.abs(Z_R - Z_L)):
+                    and ti.min(h_L, h_R) >= self.real(SHORE) * ti.abs(Z_R - Z_L)
+                    and ti.abs(h_R * u_R - h_L * u_L)
+                    > self.real(BORE_SPEED) * ti.abs(h_R - h_L) * ti.sqrt(0.5 * g * (h_L + h_R))):
                 rest = 0
                 hs_L, hs_R, us_L, us_R, corr_L, corr_R = self._hydrostatic(k, state_L, state_R,
                                                                            slopes_L, slopes_R)
