@@ -20,9 +20,12 @@ pair; at rest both kinds give ``Phi_M = g h_M^2 / 2`` and ``B = 0``. Every other
 ``B = 0`` and its upwind member's fraction as ``X`` (``Xbar`` only weights the rest pairs'
 bracket). Mass: both members see one ``F^h``.
 
-Records: ``State (h, H, u, X, Z, c)``; ``Slopes (q, E, Z, H, u, X, dry, steady)``: the moving
-balance's slopes, the rest balance's (none across a bed jump) and ``steady = 1`` where
-MUSCL-Hancock predicts in ``(q, E)`` (a steady stencil or one across a bed jump);
+Records: ``State (h, H, u, X, Z, c)``; ``Slopes (q_f, q_b, E_f, E_b, bore, Z, H, u, X, dry,
+steady)``: the moving balance's slopes -- of ``q`` and ``E`` their forward and backward
+differences and its bore flag, limited only where a pair or the predictor reads them
+(``_moving_slopes``: most pairs are not carried) --, the rest balance's (none across a bed
+jump) and ``steady = 1`` where MUSCL-Hancock predicts in ``(q, E)`` (a steady stencil or one
+across a bed jump);
 ``Pair (mass, left, right, B_L, B_R, X)``; ``Sums (mass, momentum, X, B, weight)``.
 """
 import taichi as ti
@@ -60,7 +63,8 @@ class AutoBalance(PairScheme):
         # only supercritical carries are guarded against halving: this balance carries no films
         self.moving = MovingBalance(choices, fields, halving_guard="super")
         self.State = Record(real, ("h", "H", "u", "X", "Z", "c"))
-        self.Slopes = Record(real, ("q", "E", "Z", "H", "u", "X", "dry", "steady"))
+        self.Slopes = Record(real, ("q_f", "q_b", "E_f", "E_b", "bore", "Z", "H", "u", "X", "dry",
+                                    "steady"))
         self.Pair = Record(real, ("mass", "left", "right", "B_L", "B_R", "X"))
         self.Sums = Record(real, ("mass", "momentum", "X", "B", "weight"))
 
@@ -79,7 +83,9 @@ class AutoBalance(PairScheme):
 
     @ti.func
     def _moving_slopes(self, sl):
-        return self.moving.Slopes.type(q=sl.q, E=sl.E, Z=sl.Z, dry=sl.dry)
+        """The moving balance's slopes (``MovingBalance.limited``)."""
+        q, E = self.moving.limited(sl.q_f, sl.q_b, sl.E_f, sl.E_b, sl.bore)
+        return self.moving.Slopes.type(q=q, E=E, Z=sl.Z, dry=sl.dry)
 
     # ------------------------------------------------------------ one particle
     @ti.func
@@ -103,32 +109,37 @@ class AutoBalance(PairScheme):
         straddles a bed jump (``|Z0 - 2 Z1 + Z2|`` above ``JUMP h1`` and above half the larger
         bed difference): ``H``, ``u`` and ``X`` jump there with the flow's steady state, and a
         slope across it leaves the particle next to the step free to drift. ``steady = 1``
-        there and where ``q`` and ``E`` are constant to ``STEADY`` over a bed that is not flat."""
+        there and where ``q`` and ``E`` are constant to ``STEADY`` over a bed that is not flat.
+        Each part only where it is read (Taichi's ``and`` does not short-circuit: nested ``if`` s)."""
         out = self.Slopes.zero()
         if ti.static(self.order == 2):
-            ms = self.moving.slopes_of(self._as_moving(st0), self._as_moving(st1),
-                                       self._as_moving(st2))
-            out.q, out.E, out.Z, out.dry = ms.q, ms.E, ms.Z, ms.dry
-            if ms.dry == 0.0:
-                g = self.real(self.g_value)
-                rs = self.rest.slopes_of(self._as_rest(st0), self._as_rest(st1),
-                                         self._as_rest(st2))
+            if ti.min(st0.h, st1.h, st2.h) <= self.real(self.shore_depth):
+                out.dry = ti.cast(1.0, self.real)          # MovingBalance.slopes_of's test
+            else:
+                q0, E0 = self.moving.steady_variables(st0.h, st0.u, st0.Z)
+                q1, E1 = self.moving.steady_variables(st1.h, st1.u, st1.Z)
+                q2, E2 = self.moving.steady_variables(st2.h, st2.u, st2.Z)
+                out.q_f, out.q_b, out.E_f, out.E_b = q2 - q1, q1 - q0, E2 - E1, E1 - E0
+                if ti.static(self.limits_bores):
+                    if self.moving_bore(st0, st1, st2):
+                        out.bore = 1.0
+                limit = ti.static(self.limiter)
+                out.Z = limit(st2.Z - st1.Z, st1.Z - st0.Z)
                 curv = ti.abs(st0.Z - 2.0 * st1.Z + st2.Z)
                 if (curv <= self.real(JUMP) * st1.h
                         or curv <= 0.5 * ti.max(ti.abs(st2.Z - st1.Z), ti.abs(st1.Z - st0.Z))):
+                    rs = self.rest.slopes_of(self._as_rest(st0), self._as_rest(st1),
+                                             self._as_rest(st2))
                     out.H, out.u, out.X = rs.H, rs.u, rs.X
                 else:
                     out.steady = 1.0
-                q0, q1, q2 = st0.h * st0.u, st1.h * st1.u, st2.h * st2.u
-                E0 = st0.h + q0 * q0 / (2.0 * g * st0.h * st0.h) + st0.Z
-                E1 = st1.h + q1 * q1 / (2.0 * g * st1.h * st1.h) + st1.Z
-                E2 = st2.h + q2 * q2 / (2.0 * g * st2.h * st2.h) + st2.Z
-                tol = self.real(STEADY)
-                dq = ti.max(ti.abs(q2 - q1), ti.abs(q1 - q0))
-                dE = ti.max(ti.abs(E2 - E1), ti.abs(E1 - E0))
-                if (dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2)) and dE <= tol * (E0 + E1 + E2)
-                        and (st0.Z != st1.Z or st1.Z != st2.Z)):
-                    out.steady = 1.0
+                if out.steady == 0.0 and (st0.Z != st1.Z or st1.Z != st2.Z):
+                    tol = self.real(STEADY)
+                    dq = ti.max(ti.abs(q2 - q1), ti.abs(q1 - q0))
+                    if dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2)):
+                        dE = ti.max(ti.abs(E2 - E1), ti.abs(E1 - E0))
+                        if dE <= tol * (E0 + E1 + E2):
+                            out.steady = 1.0
         return out
 
     @ti.func
@@ -157,7 +168,6 @@ class AutoBalance(PairScheme):
         depth) or a steady flow through the pair (``q`` and ``E`` agree to ``STEADY``); never on
         a flat stretch (every pair keeps uniform flow there). It reads only the pair's two
         states and slopes: both members see one decision."""
-        g = self.real(self.g_value)
         h_L, h_R = state_L.h, state_R.h
         film = self.real(FILM) * self.real(self.shore_depth)
         out = h_L > film and h_R > film
@@ -178,9 +188,8 @@ class AutoBalance(PairScheme):
             if flat:
                 out = False
             elif jump == 0:
-                q_L, q_R = h_L * state_L.u, h_R * state_R.u
-                E_L = h_L + q_L * q_L / (2.0 * g * h_L * h_L) + Z_L
-                E_R = h_R + q_R * q_R / (2.0 * g * h_R * h_R) + Z_R
+                q_L, E_L = self.moving.steady_variables(h_L, state_L.u, Z_L)
+                q_R, E_R = self.moving.steady_variables(h_R, state_R.u, Z_R)
                 tol = self.real(STEADY)
                 out = (ti.abs(q_R - q_L) <= tol * (ti.abs(q_L) + ti.abs(q_R))
                        and ti.abs(E_R - E_L) <= tol * (E_L + E_R))
@@ -292,10 +301,12 @@ class AutoBalance(PairScheme):
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
         h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
         carry, jump = self._carried(k, state_L, state_R, slopes_L, slopes_R)
+        ms_L, ms_R = self.moving.Slopes.zero(), self.moving.Slopes.zero()
+        if carry:                           # (only a carried pair reads the moving slopes)
+            ms_L, ms_R = self._moving_slopes(slopes_L), self._moving_slopes(slopes_R)
         wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R, corr_L, corr_R = (
             self.moving.steady_pair(k, self._as_moving(state_L), self._as_moving(state_R),
-                                    self._moving_slopes(slopes_L), self._moving_slopes(slopes_R),
-                                    carry))
+                                    ms_L, ms_R, carry))
         crit = 0
         if wb == 0 and jump == 1:
             crit, hs_L, hs_R, us_L, us_R, corr_L, corr_R = self._critical(state_L, state_R)
@@ -303,11 +314,12 @@ class AutoBalance(PairScheme):
         rest = 0
         if wb == 0 and crit == 0:
             rest = 1
-            if (u_L - u_R > self.real(SHOCK) * ti.sqrt(0.5 * g * (h_L + h_R))
-                    and ti.min(h_L, h_R) >= self.real(SHORE) * ti.abs(Z_R - Z_L)):
-                rest = 0
-                hs_L, hs_R, us_L, us_R, corr_L, corr_R = self._hydrostatic(k, state_L, state_R,
-                                                                           slopes_L, slopes_R)
+            if u_L > u_R:         # (a compression at all: the shock test's cheap half first)
+                if (u_L - u_R > self.real(SHOCK) * ti.sqrt(0.5 * g * (h_L + h_R))
+                        and ti.min(h_L, h_R) >= self.real(SHORE) * ti.abs(Z_R - Z_L)):
+                    rest = 0
+                    hs_L, hs_R, us_L, us_R, corr_L, corr_R = self._hydrostatic(
+                        k, state_L, state_R, slopes_L, slopes_R)
         if rest == 1:
             out = self._rest_pair(k, state_L, state_R, slopes_L, slopes_R)
         else:

@@ -57,23 +57,42 @@ class MovingBalance(PairScheme):
         = 1 and no slopes if one of them is (nearly) dry."""
         out = self.Slopes.zero()
         if ti.static(self.order == 2):
-            g = self.real(self.g_value)
-            limit = ti.static(self.limiter)
             if ti.min(st0.h, st1.h, st2.h) <= self.real(self.shore_depth):
                 out.dry = ti.cast(1.0, self.real)
             else:
-                q0, q1, q2 = st0.h * st0.u, st1.h * st1.u, st2.h * st2.u
-                E0 = st0.h + q0 * q0 / (2.0 * g * st0.h * st0.h) + st0.Z
-                E1 = st1.h + q1 * q1 / (2.0 * g * st1.h * st1.h) + st1.Z
-                E2 = st2.h + q2 * q2 / (2.0 * g * st2.h * st2.h) + st2.Z
-                out = self.Slopes.type(q=limit(q2 - q1, q1 - q0), E=limit(E2 - E1, E1 - E0),
-                                       Z=limit(st2.Z - st1.Z, st1.Z - st0.Z), dry=0.0)
+                q0, E0 = self.steady_variables(st0.h, st0.u, st0.Z)
+                q1, E1 = self.steady_variables(st1.h, st1.u, st1.Z)
+                q2, E2 = self.steady_variables(st2.h, st2.u, st2.Z)
+                bore = 0
                 if ti.static(self.limits_bores):
-                    bore = ti.static(self.bore_limiter)
                     if self.moving_bore(st0, st1, st2):
-                        out.q = bore(q2 - q1, q1 - q0)
-                        out.E = bore(E2 - E1, E1 - E0)
+                        bore = 1
+                q, E = self.limited(q2 - q1, q1 - q0, E2 - E1, E1 - E0, bore)
+                limit = ti.static(self.limiter)
+                out = self.Slopes.type(q=q, E=E, Z=limit(st2.Z - st1.Z, st1.Z - st0.Z), dry=0.0)
         return out
+
+    @ti.func
+    def steady_variables(self, h, u, Z):
+        """``(q, E)``: the discharge ``q = h u`` and the head ``E = h + q^2 / (2 g h^2) + Z``
+        of a wet state (the variables a steady state keeps)."""
+        q = h * u
+        return q, h + q * q / (2.0 * self.real(self.g_value) * h * h) + Z
+
+    @ti.func
+    def limited(self, dq_f, dq_b, dE_f, dE_b, bore):
+        """The limited slopes of ``q`` and ``E`` from their forward and backward differences:
+        ``limiter``, or ``bore_limiter`` where ``bore = 1`` (the stencil straddles a moving
+        bore, ``moving_bore``)."""
+        limit = ti.static(self.limiter)
+        q = limit(dq_f, dq_b)
+        E = limit(dE_f, dE_b)
+        if ti.static(self.limits_bores):
+            bore_limit = ti.static(self.bore_limiter)
+            if bore == 1:
+                q = bore_limit(dq_f, dq_b)
+                E = bore_limit(dE_f, dE_b)
+        return q, E
 
     @ti.func
     def predict(self, state, slopes, f):
