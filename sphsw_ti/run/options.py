@@ -214,7 +214,9 @@ class Options:
     def integrator_for(self, starts_wet: bool) -> str:
         """The integrator that runs: ``integrator``, or for ``"auto"`` MUSCL–Hancock at order 2
         on a scene that starts wet everywhere, else SSP-RK2 (at dam-break fronts onto a dry bed
-        Hancock's first-order Euler front is less accurate: docs/scheme_notes.md §2d)."""
+        Hancock's first-order Euler front is less accurate, and on bowls from n = 1600 on; a
+        per-step choice from the fronts was measured and does not pay: docs/scheme_notes.md
+        §2d)."""
         if self.integrator != "auto":
             return self.integrator
         return "hancock" if self.order == 2 and starts_wet else "ssprk2"
