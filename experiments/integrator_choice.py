@@ -3,7 +3,8 @@
 Families (walls everywhere): ``thacker`` (the case), ``ritter`` (h 1 -> 0 at x = 25 on [0, 50],
 t = 2), ``dryslope`` (a dam of depth d on x < 3 onto a dry bed falling as s (x - 3), [0, 10],
 t = 1), ``bowl`` (Thacker's bowl with seeded random a, h0, eta/a, one period) and ``runup``
-(a dam of depth d on x < 2 onto a dry plane beach of slope s from x = 4, [0, 10], t = 3).
+(a dam of depth d on x < 2 onto a dry plane beach of slope s from x = 4, [0, 10], t = 3);
+``slosh`` starts wet everywhere (a flat lake moving in a bowl cut by walls; one end dries).
 L1(h) against the exact solution (thacker, ritter, bowl) or Clawpack order 2 (sw_aug_1D) at
 ``n_ref`` cells block-averaged onto n; steps, warm wall time (median of ``--repeats`` after a
 compiling run) and the largest |u| over particles deeper than 1e-6 of the deepest initial
@@ -12,6 +13,11 @@ water, sampled at 40 times in a separate run, against the free-fall bound
 
     PYTHONPATH=/work/pa python experiments/integrator_choice.py [--ns 400,1600] [--draws 3]
         [--integrators ssprk2,hancock,auto] [--families thacker,ritter,dryslope,bowl,runup]
+        [--rules=1.0,u0.3]        (per-step choices, emulated: ``per_step``, ``front_rule``)
+
+docs/scheme_notes.md §2d's table: ``--ns 400,1600 --draws 2 --rules=1.0,u0.3``; its n = 3200
+rows: ``--ns 3200 --draws 2 --families thacker,bowl``; the sloshing bowls: ``--draws 3
+--families slosh --rules=-1,1.0 --integrators ssprk2,hancock,auto``.
 """
 import argparse
 import math
