@@ -47,6 +47,7 @@ def test_options_balance_auto():
     assert "auto" in BALANCES and set(BALANCES) == set(SCHEMES)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("seed", [22])
 def test_auto_keeps_the_lake_at_rest_steady_states_and_mass(seed):
     rng = np.random.default_rng(seed)

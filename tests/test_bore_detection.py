@@ -18,6 +18,8 @@ import pytest
 import sphsw_ti
 from sphsw_ti.equations import exact
 
+pytestmark = pytest.mark.heavy      # tens of seconds of runs (docs/testing.md)
+
 G = 9.81
 
 

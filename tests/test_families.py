@@ -91,6 +91,7 @@ def test_random_bumps_are_steady_solutions_with_their_jump():
         assert h2 == pytest.approx(0.5 * h1 * (math.sqrt(1 + 8 * fr2) - 1), rel=1e-6)
 
 
+@pytest.mark.heavy
 def test_the_table_runs_a_family_and_reports_order_and_steps():
     rows = families.run_families(["steps"], draws=1, seed=22, ns=(100, 200),
                                  scheme_names=["default"], peer=False)
