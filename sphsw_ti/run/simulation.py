@@ -137,7 +137,7 @@ class Simulation:
             bound = self.dt_bound()
             guess = (options.cfl * bound if math.isfinite(bound)
                      else self.dx / math.sqrt(options.g * scene.h_scale) / self._bound_sum)
-            if self.solver.choices.predicted:
+            if self.choices.predicted:
                 guess *= 0.5
             given = [s.sample_dt for s in self._series.values() if s.is_callable and s.sample_dt]
             self._window = CallableWindow(fld, self._series,
@@ -182,14 +182,14 @@ class Simulation:
         self.solver = build(self._fields, dataclasses.replace(self.solver.choices, **changes))
 
     def _write_topography(self):
-        Z_all = self.scene.ghost_bed(self._Z_user, self.z_datum, self.solver.choices.ghost_width)
+        Z_all = self.scene.ghost_bed(self._Z_user, self.z_datum, self.choices.ghost_width)
         self._fields.Z.from_numpy(self._fields.padded(Z_all, self._np_real))
 
     # ------------------------------------------------------------------ what tools read
     @property
     def specialized(self) -> list:
         """The specializations the current solver has compiled in."""
-        c = self.solver.choices
+        c = self.choices
         return [name for name, on in (("flat", c.flat), ("wet", c.wet),
                                       ("fixed_dt", c.fixed_step)) if on] + (
             c.sources.labels() if c.sources is not None else [])
@@ -264,7 +264,7 @@ class Simulation:
     @property
     def _bound_sum(self) -> float:
         """The positivity bound's ``sum_k c_k`` (doubled where the solver's order needs it)."""
-        return self.solver.choices.bound_sum(self.lattice.coefficients)
+        return self.choices.bound_sum(self.lattice.coefficients)
 
     def dt_bound(self) -> float:
         """The positivity bound ``1 / (lambda_max * abs_sum)`` for the current state."""
@@ -315,7 +315,7 @@ class Simulation:
         self._fields.h.from_numpy(pad.copy())
         pad[G:G + self.n] = np.where(h > 0.0, hu, 0.0)
         self._fields.hu.from_numpy(pad)
-        if self.solver.choices.wet and float(h.min()) <= self._thresholds["shore_depth"]:
+        if self.choices.wet and float(h.min()) <= self._thresholds["shore_depth"]:
             self._switch(wet=False)
         self.solver.refresh_speed()
         if far_field:
@@ -364,7 +364,7 @@ class Simulation:
         self._Z_user, self.z_datum = Z, self.scene.datum(Z)
         self._fields.lam_floor[None] = self.scene.lam_floor(Z, self.z_datum)
         changes = {}
-        if self.solver.choices.flat and not np.all(Z == Z[0]):
+        if self.choices.flat and not np.all(Z == Z[0]):
             changes["flat"] = False
         self._switch(**changes)
         self._write_topography()
