@@ -102,3 +102,16 @@ def test_the_table_runs_a_family_and_reports_order_and_steps():
     assert "| default | " in text and "n = 200" in text
     with pytest.raises(ValueError, match="unknown scheme 'nope'"):
         families.run_families(["steps"], draws=1, ns=(100,), scheme_names=["nope"], peer=False)
+
+
+@pytest.mark.parametrize("draws, ns, message", [
+    (3, (10 ** 9,), "each n must be an integer in [6, 100000], got 1000000000"),
+    (3, (5,), "each n must be an integer in [6, 100000], got 5"),
+    (3, (200.5,), "each n must be an integer in [6, 100000], got 200.5"),
+    (10 ** 7, (200,), "draws must be an integer in [1, 1000], got 10000000"),
+    (0, (200,), "draws must be an integer in [1, 1000], got 0"),
+    (3, (), "ns must name at least one particle count")])
+def test_the_table_refuses_sizes_before_it_allocates(draws, ns, message):
+    with pytest.raises(ValueError) as err:
+        families.run_families(["steps"], draws=draws, ns=ns, peer=False)
+    assert str(err.value) == message

@@ -353,6 +353,22 @@ def _run_peer(scene, n, lag):
             scene["t_end"], history, {"steps": steps, "wall_s": wall})
 
 
+MAX_N = 100_000          # particles (and Clawpack cells) per run; the fine reference is separate
+MAX_DRAWS = 1000
+
+
+def check_size(draws, ns):
+    """``draws`` an integer in ``[1, MAX_DRAWS]`` and every n an integer in ``[6, MAX_N]``,
+    else a ``ValueError`` naming the bad one, before anything is drawn or allocated."""
+    if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or not 1 <= draws <= MAX_DRAWS:
+        raise ValueError(f"draws must be an integer in [1, {MAX_DRAWS}], got {draws!r}")
+    if len(ns) == 0:
+        raise ValueError("ns must name at least one particle count")
+    for n in ns:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 6 <= n <= MAX_N:
+            raise ValueError(f"each n must be an integer in [6, {MAX_N}], got {n!r}")
+
+
 def run_families(names=None, *, draws=3, seed=22, ns=(200, 800, 3200), scheme_names=None,
                  peer=True, progress=None) -> list[dict]:
     """Rows ``{family, member, scheme, n, error, ...}`` of every scheme (``schemes()``, or
@@ -360,6 +376,7 @@ def run_families(names=None, *, draws=3, seed=22, ns=(200, 800, 3200), scheme_na
     of each family at every n."""
     from .peer import peer_available
     from ..runtime.backend import init
+    check_size(draws, ns)
     init("cpu")
     table = schemes()
     chosen = scheme_names or list(table)
@@ -383,14 +400,14 @@ def run_families(names=None, *, draws=3, seed=22, ns=(200, 800, 3200), scheme_na
                     except Exception as exc:      # a scheme that fails is a row, not a crash
                         res, info = {"error": math.nan, "failure": str(exc).splitlines()[0]}, {}
                     rows.append({"family": fam.name, "member": m, "scheme": label, "n": n,
-                                 **{k: v for k, v in p.items()}, **res, **info})
+                                 **p, **res, **info})
                     if progress:
                         progress(rows[-1])
     return rows
 
 
 def _gmean(values):
-    v = np.asarray([x for x in values], dtype=float)
+    v = np.asarray(values, dtype=float)
     if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
         return math.nan
     return float(np.exp(np.mean(np.log(v))))

@@ -195,8 +195,6 @@ def cmd_families(args) -> int:
     from ..bench import families
     from ..bench.peer import peer_available
     ns = sorted(set(args.ns))
-    if ns[0] < 6:
-        return _fail(f"--ns must be at least 6 (a scene's smallest n), got {ns[0]}")
 
     def progress(row):
         if not args.no_progress:
