@@ -329,28 +329,24 @@ def _run_sphsw(scene, n, options, lag):
 def _run_peer(scene, n, lag):
     """Clawpack order 2 on ``scene``; with ``lag``, run to ``t_end - lag``, keep ``h``, and
     go on from that state to ``t_end`` (``history``; the steps of both legs are counted)."""
-    from .peer import _quiet_stdout, scene_controller
-    domain, topo, bc = scene["domain"], scene["topography"], scene["bc"]
-    legs = [(scene["h0"], scene["hu0"], scene["t_end"] - lag)] if lag else []
-    history, steps = None, 0
-    t0 = time.perf_counter()
-    h0, hu0, t = scene["h0"], scene["hu0"], scene["t_end"]
-    for h0_, hu0_, t_leg in legs:
-        claw = scene_controller(domain, n, 2, topo, h0_, hu0_, bc, t_leg)
+    from .peer import _quiet_stdout, scene_controller, steps_of
+
+    def leg(h0, hu0, t):
+        claw = scene_controller(scene["domain"], n, 2, scene["topography"], h0, hu0,
+                                scene["bc"], t)
         with _quiet_stdout():
             claw.run()
-        st = claw.frames[-1].state
-        steps += int(getattr(claw.solver, "status", {}).get("numsteps", 0))
-        history, q = st.q[0].copy(), st.q.copy()
-        h0, hu0, t = (lambda x, q=q: q[0]), (lambda x, q=q: q[1]), lag
-    claw = scene_controller(domain, n, 2, topo, h0, hu0, bc, t)
-    with _quiet_stdout():
-        claw.run()
+        return claw.frames[-1].state, steps_of(claw)
+    t0 = time.perf_counter()
+    h0, hu0, t, history, steps = scene["h0"], scene["hu0"], scene["t_end"], None, 0
+    if lag:
+        st, steps = leg(h0, hu0, t - lag)
+        q = st.q.copy()
+        h0, hu0, t, history = (lambda x: q[0]), (lambda x: q[1]), lag, q[0]
+    st, more = leg(h0, hu0, t)
     wall = time.perf_counter() - t0
-    st = claw.frames[-1].state
-    steps += int(getattr(claw.solver, "status", {}).get("numsteps", 0))
     return (st.grid.x.centers, st.q[0].copy(), st.q[1].copy(), st.aux[0].copy(),
-            scene["t_end"], history, {"steps": steps, "wall_s": wall})
+            scene["t_end"], history, {"steps": steps + more, "wall_s": wall})
 
 
 MAX_N = 100_000          # particles (and Clawpack cells) per run; the fine reference is separate

@@ -134,6 +134,11 @@ def _quiet_stdout():
         os.close(devnull)
 
 
+def steps_of(claw) -> int:
+    """The steps a pyclaw controller's solver took (0 before it ran)."""
+    return int(getattr(claw.solver, "status", {}).get("numsteps", 0))
+
+
 def pyclaw_run(problem, n, order):
     """``(x, h, hu, Z)`` of pyclaw on ``problem`` at its final time, ``n`` cells."""
     claw = pyclaw_controller(problem, n, order)
@@ -163,7 +168,7 @@ def pyclaw_point(problem, n, order, errors, *, repeats=3):
         h = frame.state.q[0, :]
         m0 = claw.frames[0].state.q[0, :].sum()
         return {**errors(problem, xc, h, frame.state.aux[0, :], frame.t),
-                "steps": int(getattr(claw.solver, "status", {}).get("numsteps", 0)),
+                "steps": steps_of(claw),
                 "mass_drift": abs(h.sum() - m0) / m0}
     return measure(lambda: None, run, error, repeats=repeats)
 
