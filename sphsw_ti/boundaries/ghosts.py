@@ -388,6 +388,19 @@ class Ghosts:
         return q, hb
 
     @ti.func
+    def _steady_ghosts(self, hb: ti.template(), hub: ti.template(), n, side: ti.template(), h_o,
+                       hu_o):
+        """An open end's continued ghosts moved onto the steady state the end lies on, where it
+        lies on one (``scheme.steady_ghost``)."""
+        edge = 0 if ti.static(side < 0) else n - 1
+        for m in ti.static(range(self.G)):
+            ghost = -1 - m if ti.static(side < 0) else n + m
+            h_g, hu_g, ok = self.scheme.steady_ghost(hb, hub, self.fields.Z, edge, -side, h_o,
+                                                     hu_o, ghost)
+            if ok == 1:
+                hb[ghost], hub[ghost] = h_g, hu_g
+
+    @ti.func
     def fill(self, hb: ti.template(), hub: ti.template(), t):
         """The ghosts of both ends for the state ``(hb, hub)`` at time ``t``; returns the
         largest wave speed of an open end's ghost state (0 without open ends). On the ``wet``
@@ -403,6 +416,8 @@ class Ghosts:
             h_g, hu_g = fill_side(hb, hub, f.Z, n, self.G, self.specs[side], OUTWARD[side],
                                   self.extend, q, h_b, self.far[side][0][None],
                                   self.far[side][1][None], self.far[side][2], g, dry)
+            if ti.static(self.specs[side].is_open and self.extend and self.scheme.steady_ghosts):
+                self._steady_ghosts(hb, hub, n, OUTWARD[side], h_g, hu_g)
             if ti.static(self.specs[side].is_open):
                 speed = ti.max(speed, self.scheme.wave_speed(
                     h_g, hu_g, f.Z[-1 if ti.static(OUTWARD[side] < 0) else n]))

@@ -190,9 +190,9 @@ class Scene:
         if wet and float(self.h.min()) <= self.thresholds(real)["shore_depth"]:
             wet = False
         # the moving balance's order 2 reconstructs (q, E) along the pair, not the rest
-        # balance's (H, u), and the auto balance takes the hydrostatic pair across shocks:
-        # their flat beds have no compiled-away path of the same bits
-        flat = (bool(np.all(self.Z == self.Z[0])) and self.options.balance != "auto"
+        # balance's (H, u): its flat beds have no compiled-away path of the same bits (the
+        # auto balance takes the rest pair everywhere on them)
+        flat = (bool(np.all(self.Z == self.Z[0]))
                 and not (self.options.balance == "moving" and self.options.order == 2))
         return {"flat": "flat" in allowed and flat, "wet": wet,
                 "fixed_step": "fixed_dt" in allowed and self.options.dt is not None}

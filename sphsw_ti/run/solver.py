@@ -121,10 +121,12 @@ def lattice_constants(choices: Choices, coefficients, real) -> dict:
 
 def continues_ghosts(order: int, balance: str) -> bool:
     """Whether open ends continue the bed and the state along the interior's limited slopes
-    (``boundaries.ghosts.continue_ghost``): at order 2 with the rest balance, where flat ghosts
-    made the open ends first order. The moving balance keeps flat ghosts: the edge state copied
-    over the edge's bed lies on the edge's steady state, which that balance then keeps exactly."""
-    return order == 2 and balance == "rest"
+    (``boundaries.ghosts.continue_ghost``): at order 2 with the rest and the auto balance, where
+    flat ghosts made the open ends first order (the auto balance puts them on the end's steady
+    state where the end lies on one, ``AutoBalance.steady_ghost``). The moving balance keeps
+    flat ghosts: the edge state copied over the edge's bed lies on the edge's steady state,
+    which that balance then keeps exactly."""
+    return order == 2 and balance in ("rest", "auto")
 
 
 def fields_shape(choices: Choices, n: int, dtype: str, table_rows: int = 0) -> dict:

@@ -11,6 +11,7 @@ def pair_scheme(choices, fields):
     """The pair scheme of the solver's compile-time ``choices`` (``Choices``, ``run/solver.py``) on
     ``fields``: the balance it names; on a flat bed the rest balance's flat path for every
     balance (at order 1 the moving balance's reconstruction is the identity there; at order 2
-    it is not, and ``Scene.flags`` never compiles ``flat`` for it, nor for ``auto``)."""
+    it is not, and ``Scene.flags`` never compiles ``flat`` for it; ``auto`` takes the rest pair
+    on every pair of a flat bed)."""
     balance = "rest" if choices.flat else choices.balance
     return BALANCES[balance](choices, fields)

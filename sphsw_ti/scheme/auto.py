@@ -31,7 +31,7 @@ across a bed jump);
 import taichi as ti
 
 from . import limiters
-from .base import BORE_SPEED, PairScheme
+from .base import PairScheme
 from .moving import MovingBalance
 from .records import Record
 from .rest import RestBalance
@@ -45,12 +45,22 @@ FILM = 1e3
 # steady: q and the head E agree to STEADY relative (a discrete steady state: to round-off)
 JUMP = 0.03
 STEADY = 1e-13
+# order 2: a stencil straddles a bed jump where its bed curvature |Z0 - 2 Z1 + Z2| is above JUMP
+# of the depth and above STEP_SHARPNESS of its larger bed difference (one difference at least
+# four times the other, or of the other sign), not at a kink of a steep bed (MacDonald's bed
+# where its flow jumps falls by 0.070, 0.042, 0.014 per spacing over 0.57 of depth at n = 400)
+STEP_SHARPNESS = 0.75
 # a pair that is not carried takes the hydrostatic pair at order 2 instead of the rest pair
-# across a moving shock -- a compression u_L - u_R above SHOCK of sqrt(g (h_L + h_R) / 2) whose
-# speed |dq / dh| is above base.BORE_SPEED of sqrt(g (h_L + h_R) / 2) (a stationary jump keeps
-# the rest pair: the hydrostatic one made the bump's jump 36 % worse) -- where both depths are
-# at least SHORE times the bed's change across the pair (not a shoreline)
+# across a moving shock over a raised bed (a member's X < 1: the rest pair is conservative
+# where both are 1) -- a compression u_L - u_R above SHOCK of c = sqrt(g (h_L + h_R) / 2)
+# whose speed |dq / dh| is above SHOCK_SPEED c -- where both depths are at least SHORE times
+# the bed's change across the pair (not a shoreline). A stationary jump keeps the rest pair:
+# while it settles its pairs show |dq / dh| up to half of c, and switching them to the
+# hydrostatic pair and back keeps it from settling (a limit cycle). A bore into still water
+# (or water moving its way) runs faster than c, |dq / dh| >= c sqrt(h_behind / h_ahead); one
+# running against a current (a bore reflected from a wall) may be slower and keeps the rest pair.
 SHOCK = 0.02
+SHOCK_SPEED = 1.0
 SHORE = 4.0
 
 
@@ -108,8 +118,8 @@ class AutoBalance(PairScheme):
     def slopes_of(self, st0, st1, st2):
         """Order 2: the moving balance's slopes of ``(q, E, Z)`` and the rest balance's of
         ``(H, u, X)`` (each with its bore limiter). The latter are zero where the stencil
-        straddles a bed jump (``|Z0 - 2 Z1 + Z2|`` above ``JUMP h1`` and above half the larger
-        bed difference): ``H``, ``u`` and ``X`` jump there with the flow's steady state, and a
+        straddles a bed jump (``|Z0 - 2 Z1 + Z2|`` above ``JUMP h1`` and above ``STEP_SHARPNESS``
+        of the larger bed difference): ``H``, ``u`` and ``X`` jump there with the flow's steady state, and a
         slope across it leaves the particle next to the step free to drift. ``steady = 1``
         there and where ``q`` and ``E`` are constant to ``STEADY`` over a bed that is not flat.
         Each part only where it is read (Taichi's ``and`` does not short-circuit: nested ``if`` s)."""
@@ -128,8 +138,8 @@ class AutoBalance(PairScheme):
                 limit = ti.static(self.limiter)
                 out.Z = limit(st2.Z - st1.Z, st1.Z - st0.Z)
                 curv = ti.abs(st0.Z - 2.0 * st1.Z + st2.Z)
-                if (curv <= self.real(JUMP) * st1.h
-                        or curv <= 0.5 * ti.max(ti.abs(st2.Z - st1.Z), ti.abs(st1.Z - st0.Z))):
+                if (curv <= self.real(JUMP) * st1.h or curv <= self.real(STEP_SHARPNESS)
+                        * ti.max(ti.abs(st2.Z - st1.Z), ti.abs(st1.Z - st0.Z))):
                     rs = self.rest.slopes_of(self._as_rest(st0), self._as_rest(st1),
                                              self._as_rest(st2))
                     out.H, out.u, out.X = rs.H, rs.u, rs.X
@@ -159,6 +169,46 @@ class AutoBalance(PairScheme):
                 r = self.rest.predict(self._as_rest(state), self._rest_slopes(slopes), f)
                 out = self.State.type(h=r.h, H=r.H, u=r.u, X=r.X, Z=state.Z, c=r.c)
         return out
+
+    # ------------------------------------------------------------ an open end's ghosts
+    steady_ghosts = True
+
+    @ti.func
+    def steady_ghost(self, h: ti.template(), hu: ti.template(), Z: ti.template(), e,
+                     inward: ti.template(), h_o, hu_o, ghost):
+        """``(h_g, hu_g, ok)``: ghost ``ghost`` of an open end on the steady state of the
+        boundary's state ``(h_o, hu_o)`` over the edge particle ``e``'s bed (from the
+        characteristics, so a transmissive end keeps its far field) -- carried along ``q`` and
+        the head ``E`` from ``Z_e`` to ``Z_ghost`` on its branch (``MovingBalance._carry``) --
+        where the last three particles
+        (deeper than ``FILM`` shore depths) and the boundary's state ``(h_o, hu_o)`` over the
+        edge's bed hold one ``q`` and ``E`` to ``STEADY``; ``ok = 0`` (keep the continued
+        ghost) elsewhere, and where the head does not reach ``Z_ghost``. The continued ghost
+        (``boundaries.ghosts.continue_ghost``) follows ``H`` and ``hu`` linearly: off a moving
+        steady state by ``O(dx^2)``, which the carried pairs would then not keep."""
+        e1 = e + inward
+        e2 = e1 + inward
+        film = self.real(FILM) * self.real(self.shore_depth)
+        ok = 0
+        h_g, hu_g = h[ghost], hu[ghost]
+        if ti.min(h[e], h[e1], h[e2], h_o) > film:
+            q0, E0 = self.moving.steady_variables(h[e], hu[e] / h[e], Z[e])
+            q1, E1 = self.moving.steady_variables(h[e1], hu[e1] / h[e1], Z[e1])
+            q2, E2 = self.moving.steady_variables(h[e2], hu[e2] / h[e2], Z[e2])
+            qo, Eo = self.moving.steady_variables(h_o, hu_o / h_o, Z[e])
+            tol = self.real(STEADY)
+            dq = ti.max(ti.abs(q1 - q0), ti.abs(q2 - q1), ti.abs(qo - q0))
+            dE = ti.max(ti.abs(E1 - E0), ti.abs(E2 - E1), ti.abs(Eo - E0))
+            if (dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2))
+                    and dE <= tol * (E0 + E1 + E2)):
+                g = self.real(self.g_value)
+                sub = 0
+                if qo * qo < g * h_o * h_o * h_o:
+                    sub = 1
+                x, reach = self.moving._carry(h_o, qo, Z[ghost] - Z[e], sub)
+                if reach == 1 and x > 0.0:
+                    ok, h_g, hu_g = 1, x, qo
+        return h_g, hu_g, ok
 
     # ------------------------------------------------------------ one pair
     @ti.func
@@ -297,8 +347,10 @@ class AutoBalance(PairScheme):
         """The pair ``(L, L + k)``: carried along its steady state (``_carried``,
         ``MovingBalance.steady_pair``); else across a bed jump the critical state
         (``_critical``); else the rest pair (``_rest_pair``), or the hydrostatic pair at order 2
-        (``_hydrostatic``) across a moving shock away from shorelines, where the rest pair is not
-        conservative with ``X < 1`` (a dam break on a raised bed converges to a wrong shock)."""
+        (``_hydrostatic``) across a moving shock over a raised bed away from shorelines, where
+        the rest pair is not conservative with ``X < 1`` (a dam break on a raised bed converges
+        to a wrong shock). On a bed at the datum everywhere (``X = 1``) every pair is the rest
+        pair, the flat one: ``pair_scheme`` compiles the rest balance's flat path there."""
         g = self.real(self.g_value)
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
         h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
@@ -316,11 +368,12 @@ class AutoBalance(PairScheme):
         rest = 0
         if wb == 0 and crit == 0:
             rest = 1
-            if u_L > u_R:         # (a compression at all: the shock test's cheap half first)
+            # (a compression at all, over a raised bed: the shock test's cheap half first)
+            if u_L > u_R and (state_L.X < 1.0 or state_R.X < 1.0):
                 if (u_L - u_R > self.real(SHOCK) * ti.sqrt(0.5 * g * (h_L + h_R))
                         and ti.min(h_L, h_R) >= self.real(SHORE) * ti.abs(Z_R - Z_L)
                         and ti.abs(h_R * u_R - h_L * u_L)
-                        > self.real(BORE_SPEED) * ti.abs(h_R - h_L) * ti.sqrt(0.5 * g * (h_L + h_R))):
+                        > self.real(SHOCK_SPEED) * ti.abs(h_R - h_L) * ti.sqrt(0.5 * g * (h_L + h_R))):
                     rest = 0
                     hs_L, hs_R, us_L, us_R, corr_L, corr_R = self._hydrostatic(
                         k, state_L, state_R, slopes_L, slopes_R)

@@ -53,6 +53,9 @@ class PairScheme:
 
     shore_depth = SceneValue()
     dry_eps2 = SceneValue()
+    # whether continued open-end ghosts are placed on a steady state the end lies on
+    # (``steady_ghost``; the auto balance, which keeps such states exactly)
+    steady_ghosts = False
 
     def __init__(self, choices, fields):
         self.scene = fields
