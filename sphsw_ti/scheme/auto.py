@@ -61,6 +61,10 @@ STEP_SHARPNESS = 0.75
 # running against a current (a bore reflected from a wall) may be slower and keeps the rest pair.
 SHOCK = 0.02
 SHOCK_SPEED = 1.0
+# a subcritical carry that thins a member by more than THINNING falls back to the hydrostatic
+# pair (MovingBalance._thinned): a lake's noise over a spike of 99 % of the depth (r = 99) grew
+# to |H - H0| = 64 in 0.1 s
+THINNING = 10.0
 SHORE = 4.0
 
 
@@ -72,8 +76,8 @@ class AutoBalance(PairScheme):
         super().__init__(choices, fields)
         real = self.real
         self.rest = RestBalance(choices, fields)
-        # only supercritical carries are guarded against halving: this balance carries no films
-        self.moving = MovingBalance(choices, fields, halving_guard="super")
+        # this balance carries no films: a subcritical carry may thin a member by THINNING
+        self.moving = MovingBalance(choices, fields, thinning=(THINNING, 2.0))
         self.State = Record(real, ("h", "H", "u", "X", "Z", "c"))
         self.Slopes = Record(real, ("q_f", "q_b", "E_f", "E_b", "bore", "Z", "H", "u", "X", "dry",
                                     "steady"))
@@ -256,7 +260,8 @@ class AutoBalance(PairScheme):
         that critical state at the brink carried down ``U``'s head on the supercritical branch.
         ``D* = D``, ``Phi_U = F^q + f^q(U) - f^q(U*)``, ``Phi_D = F^q``. Returns ``(ok, h*_L,
         h*_R, u*_L, u*_R, corr_L, corr_R)``; ``ok = 0`` where ``U`` is supercritical, at rest,
-        or its head is below the top."""
+        its head is below the top, or a steady state of ``U`` reaches the top (``e > 1.5 h_c``:
+        the carry was refused for another reason, ``MovingBalance._thinned``)."""
         g = self.real(self.g_value)
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
         h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
@@ -272,7 +277,8 @@ class AutoBalance(PairScheme):
         if q_U != 0.0 and q_U * q_U < g * h_U * h_U * h_U:
             E_U = h_U + q_U * q_U / (2.0 * g * h_U * h_U) + Z_U
             e = E_U - ti.max(Z_U, Z_D)
-            if e > 0.0:
+            # (4 e^3 <= 27 q^2 / 2g: e <= 1.5 h_c, no steady state of U reaches the top)
+            if e > 0.0 and 8.0 * g * e * e * e <= 27.0 * q_U * q_U:
                 ok = 1
                 hc = 2.0 * e / 3.0
                 uc = ti.sqrt(g * hc)

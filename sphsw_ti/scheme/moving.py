@@ -24,10 +24,12 @@ from .records import Record
 class MovingBalance(PairScheme):
     """The fully well-balanced scheme, ``balance="moving"``."""
 
-    def __init__(self, choices, fields, halving_guard="all"):
+    def __init__(self, choices, fields, thinning=(2.0, 2.0)):
         super().__init__(choices, fields)
         real = self.real
-        self.halving_guard = halving_guard          # which carries _guards_halving checks
+        # (subcritical, supercritical): a carry that thins a moving member's depth by more
+        # than this factor falls back to the hydrostatic pair (_thinned)
+        self.thinning = tuple(float(r) for r in thinning)
         # Newton on the Bernoulli relation stops below this relative step
         self.newton_tol = 4.0 * self.eps
         self.State = Record(real, ("h", "H", "u", "Z", "c"))
@@ -320,11 +322,11 @@ class MovingBalance(PairScheme):
                 if Zt_L != Zt_R:
                     if (Zt_L < Zt_R) == (sub == 1):
                         hs_L, ok = self._carry(ht_L, qt_L, Zt_R - Zt_L, sub)
-                        if 2.0 * hs_L < ht_L and qt_L != 0.0 and self._guards_halving(sub):
-                            ok = 0      # halved: r = h/h* - 1 > 1 in _energy_fix (docs §8)
+                        if qt_L != 0.0 and self._thinned(hs_L, ht_L, sub):
+                            ok = 0      # thinned: r = h/h* - 1 large in _energy_fix (docs §8)
                     else:
                         hs_R, ok = self._carry(ht_R, qt_R, Zt_L - Zt_R, sub)
-                        if 2.0 * hs_R < ht_R and qt_R != 0.0 and self._guards_halving(sub):
+                        if qt_R != 0.0 and self._thinned(hs_R, ht_R, sub):
                             ok = 0
                     if sub == 0 and ok == 1:
                         # supercritical: the higher member always carries down, but the steady
@@ -352,15 +354,18 @@ class MovingBalance(PairScheme):
         return wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R, corr_L, corr_R
 
     @ti.func
-    def _guards_halving(self, sub):
-        """Whether a carry that more than halves a moving member's depth falls back to the
-        hydrostatic pair (docs §8: thin fast films carried down a steep bed): always, or with
-        ``halving_guard="super"`` (``balance="auto"``, which carries no films) only
-        supercritical carries."""
-        out = True
-        if ti.static(self.halving_guard == "super"):
-            out = sub == 0
-        return out
+    def _thinned(self, h_s, h, sub):
+        """Whether a carry from ``h`` to ``h_s`` thins the member by more than ``thinning``
+        (subcritical, supercritical): it then falls back to the hydrostatic pair, where
+        ``r = h/h* - 1`` in ``_energy_fix`` is large (docs §8: thin fast films carried down a
+        steep bed at ``r > 1``; a lake's noise over a spike of 99 % of the depth at ``r = 99``).
+        ``MovingBalance`` thins by 2 at most; ``balance="auto"``, which carries no films, by
+        ``auto.THINNING`` subcritically (a dam break up a bed step carries the upstream state
+        onto the step at ``r`` up to about 5)."""
+        ratio = self.real(self.thinning[0])
+        if sub == 0:
+            ratio = self.real(self.thinning[1])
+        return ratio * h_s < h
 
     @ti.func
     def hydrostatic(self, h_L, H_L, Z_L, h_R, H_R, Z_R):
