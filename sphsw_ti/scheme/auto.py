@@ -260,8 +260,10 @@ class AutoBalance(PairScheme):
         that critical state at the brink carried down ``U``'s head on the supercritical branch.
         ``D* = D``, ``Phi_U = F^q + f^q(U) - f^q(U*)``, ``Phi_D = F^q``. Returns ``(ok, h*_L,
         h*_R, u*_L, u*_R, corr_L, corr_R)``; ``ok = 0`` where ``U`` is supercritical, at rest,
-        its head is below the top, or a steady state of ``U`` reaches the top (``e > 1.5 h_c``:
-        the carry was refused for another reason, ``MovingBalance._thinned``)."""
+        its head is below the top, or the flow is not controlled there: over an up-step a
+        steady state of ``U`` climbs it (``e > 1.5 h_c``: the carry was refused for another
+        reason, ``MovingBalance._thinned``), over a down-step ``D`` is subcritical with a
+        steady state of its own reaching the brink (a drowned step)."""
         g = self.real(self.g_value)
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
         h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
@@ -271,14 +273,23 @@ class AutoBalance(PairScheme):
         corr_L = ti.cast(0.0, self.real)
         corr_R = ti.cast(0.0, self.real)
         right = q_L + q_R > 0.0
-        h_U, q_U, Z_U, Z_D = h_R, q_R, Z_R, Z_L
+        h_U, q_U, Z_U, h_D, q_D, Z_D = h_R, q_R, Z_R, h_L, q_L, Z_L
         if right:
-            h_U, q_U, Z_U, Z_D = h_L, q_L, Z_L, Z_R
+            h_U, q_U, Z_U, h_D, q_D, Z_D = h_L, q_L, Z_L, h_R, q_R, Z_R
         if q_U != 0.0 and q_U * q_U < g * h_U * h_U * h_U:
             E_U = h_U + q_U * q_U / (2.0 * g * h_U * h_U) + Z_U
             e = E_U - ti.max(Z_U, Z_D)
-            # (4 e^3 <= 27 q^2 / 2g: e <= 1.5 h_c, no steady state of U reaches the top)
-            if e > 0.0 and 8.0 * g * e * e * e <= 27.0 * q_U * q_U:
+            # controlled: an up-step that no steady state of U climbs (e <= 1.5 h_c, i.e.
+            # 8 g e^3 <= 27 q_U^2), or a brink whose downstream D is dry, supercritical, or
+            # subcritical with no steady state of its own reaching the brink (a drowned step
+            # is not controlled)
+            control = e > 0.0 and 8.0 * g * e * e * e <= 27.0 * q_U * q_U
+            if Z_D < Z_U and e > 0.0:
+                control = True
+                if h_D > self.real(self.shore_depth) and q_D * q_D < g * h_D * h_D * h_D:
+                    e_D = h_D + q_D * q_D / (2.0 * g * h_D * h_D) + Z_D - Z_U
+                    control = e_D <= 0.0 or 8.0 * g * e_D * e_D * e_D <= 27.0 * q_D * q_D
+            if control:
                 ok = 1
                 hc = 2.0 * e / 3.0
                 uc = ti.sqrt(g * hc)
