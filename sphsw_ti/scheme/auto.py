@@ -126,19 +126,13 @@ class AutoBalance(PairScheme):
         of the larger bed difference): ``H``, ``u`` and ``X`` jump there with the flow's steady state, and a
         slope across it leaves the particle next to the step free to drift. ``steady = 1``
         there and where ``q`` and ``E`` are constant to ``STEADY`` over a bed that is not flat.
-        Each part only where it is read (Taichi's ``and`` does not short-circuit: nested ``if`` s)."""
+        Each part only where it is read (Taichi's ``and`` does not short-circuit: nested ``if`` s):
+        the slopes of ``(q, E)`` only over a stencil whose bed is not flat."""
         out = self.Slopes.zero()
         if ti.static(self.order == 2):
             if ti.min(st0.h, st1.h, st2.h) <= self.real(self.shore_depth):
                 out.dry = ti.cast(1.0, self.real)          # MovingBalance.slopes_of's test
             else:
-                q0, E0 = self.moving.steady_variables(st0.h, st0.u, st0.Z)
-                q1, E1 = self.moving.steady_variables(st1.h, st1.u, st1.Z)
-                q2, E2 = self.moving.steady_variables(st2.h, st2.u, st2.Z)
-                out.q_f, out.q_b, out.E_f, out.E_b = q2 - q1, q1 - q0, E2 - E1, E1 - E0
-                if ti.static(self.limits_bores):
-                    if self.moving_bore(st0, st1, st2):
-                        out.bore = 1.0
                 limit = ti.static(self.limiter)
                 out.Z = limit(st2.Z - st1.Z, st1.Z - st0.Z)
                 curv = ti.abs(st0.Z - 2.0 * st1.Z + st2.Z)
@@ -149,13 +143,23 @@ class AutoBalance(PairScheme):
                     out.H, out.u, out.X = rs.H, rs.u, rs.X
                 else:
                     out.steady = 1.0
-                if out.steady == 0.0 and (st0.Z != st1.Z or st1.Z != st2.Z):
-                    tol = self.real(STEADY)
-                    dq = ti.max(ti.abs(q2 - q1), ti.abs(q1 - q0))
-                    if dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2)):
-                        dE = ti.max(ti.abs(E2 - E1), ti.abs(E1 - E0))
-                        if dE <= tol * (E0 + E1 + E2):
-                            out.steady = 1.0
+                if st0.Z != st1.Z or st1.Z != st2.Z:
+                    # (on a flat stencil no pair reads them: its pairs have Z_L = Z_R and, the
+                    # limiter giving 0 where one difference is 0, flat midpoint bottoms)
+                    q0, E0 = self.moving.steady_variables(st0.h, st0.u, st0.Z)
+                    q1, E1 = self.moving.steady_variables(st1.h, st1.u, st1.Z)
+                    q2, E2 = self.moving.steady_variables(st2.h, st2.u, st2.Z)
+                    out.q_f, out.q_b, out.E_f, out.E_b = q2 - q1, q1 - q0, E2 - E1, E1 - E0
+                    if ti.static(self.limits_bores):
+                        if self.moving_bore(st0, st1, st2):
+                            out.bore = 1.0
+                    if out.steady == 0.0:
+                        tol = self.real(STEADY)
+                        dq = ti.max(ti.abs(q2 - q1), ti.abs(q1 - q0))
+                        if dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2)):
+                            dE = ti.max(ti.abs(E2 - E1), ti.abs(E1 - E0))
+                            if dE <= tol * (E0 + E1 + E2):
+                                out.steady = 1.0
         return out
 
     @ti.func
