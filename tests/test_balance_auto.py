@@ -93,3 +93,22 @@ def test_auto_keeps_the_lake_at_rest_steady_states_and_mass(seed):
         print(f"draw {d}: steady {branch} q {q:.2f}: max relative deviation {dev:.1e}")
         assert dev <= 1e-12, (d, branch, dev)
         assert sim.mass_balance()["relative"] <= 1e-14
+
+
+@pytest.mark.parametrize("branch", ["sub", "super"])
+def test_the_default_keeps_a_moving_steady_state_through_open_ends(branch):
+    """The default (``balance="auto"``) over a random bed with a step, transmissive ends, 3000
+    steps: its continued ghosts lie on the end's steady state (``AutoBalance.steady_ghost``),
+    carried from the boundary's characteristic state, so round-off does not walk at the ends
+    (carried from the edge particle it reached 5e-7 after 2600 steps)."""
+    rng = np.random.default_rng(31 if branch == "sub" else 32)
+    Z = 0.5 * random_bed(rng)
+    q = rng.uniform(0.5, 2.0)
+    h_at = (0, 0.3 * steady.critical_depth(q)) if branch == "super" else (-1, rng.uniform(1.5, 2.5))
+    h, hu = steady.state(Z, q, h_at=h_at, branch=branch, g=G)
+    sim = sphsw_ti.Simulation(domain=(0.0, L), n=N, topography=Z, h0=h, hu0=hu, bc="transmissive")
+    assert sim.choices.balance == "auto"
+    sim.run(1e9, max_steps=3000)
+    st = sim.state()
+    dev = max(np.max(np.abs(st["h"] - h)) / h.max(), np.max(np.abs(st["hu"] - q)) / q)
+    assert dev <= 1e-12, dev

@@ -113,7 +113,7 @@ def test_rest_balance_does_not_hold_a_moving_steady_state():
     """The contrast: balance="rest" starts from the same state and moves away from it."""
     h, hu = steady.state(BUMP, SUB["q"], h_at=SUB["h_at"], branch="sub", g=G)
     sim = sphsw_ti.Simulation((0.0, L), N, topography=BUMP, h0=h, hu0=hu, bc="transmissive",
-                              **CONFIGS["hll-bell2-ssprk2"])
+                              balance="rest", **CONFIGS["hll-bell2-ssprk2"])
     sim.run(1e9, max_steps=200)
     assert np.max(np.abs(sim.state()["hu"] - SUB["q"])) > 1e-4
 
@@ -193,7 +193,7 @@ def test_moving_matches_the_numpy_oracle():
 
 
 def test_options_balance():
-    assert Options().balance == "rest" and Options().to_dict()["balance"] == "rest"
+    assert Options().balance == "auto" and Options().to_dict()["balance"] == "auto"
     assert Options(order=1, balance="moving").to_dict()["balance"] == "moving"
     assert Options(balance="moving").order == 2
     with pytest.raises(ValueError, match="balance"):

@@ -128,12 +128,13 @@ class Options:
       ``"auto"``; ``assembly``: ``"window"`` (each pair once, the CPU default) | ``"particle"``
       (every particle its own pairs, the GPU default) | ``"auto"``. Every choice of loop and
       assembly gives the same bits.
-    - ``balance``: ``"rest"`` (the poster's source: the lake at rest is kept to round-off) |
-      ``"moving"`` (a fully well-balanced hydrodynamic reconstruction along each pair: moving
-      steady states ``hu = q``, ``u^2/2 + g (h + Z) = B`` are kept too, at both orders;
-      ``docs/fully_well_balanced.md``) | ``"auto"`` (per pair: the moving balance's pair at bed
-      jumps and steady flows between deep members, the rest balance's elsewhere;
-      ``scheme/auto.py``; keeps both).
+    - ``balance``: ``"auto"``, the default (per pair: the moving balance's pair at bed jumps
+      and steady flows between deep members, the hydrostatic pair across shocks over a raised
+      bed, the rest balance's elsewhere; ``scheme/auto.py``: it keeps the lake at rest and the
+      moving steady states, and converges at bed steps) | ``"rest"`` (the poster's source: the
+      lake at rest is kept to round-off) | ``"moving"`` (a fully well-balanced hydrodynamic
+      reconstruction along each pair: moving steady states ``hu = q``, ``u^2/2 + g (h + Z) =
+      B`` are kept too, at both orders; ``docs/fully_well_balanced.md``).
     - ``bore_limiter``: order 2's limiter, for every reconstructed variable, where three
       particles straddle a moving bore (steep, wet on both sides, a jump of the surface,
       compressive, not stationary: ``PairScheme.moving_bore``), a name as for ``limiter``,
@@ -158,7 +159,7 @@ class Options:
     dt: float | None = None
     max_retries: int = 16
     banks: bool = True
-    balance: str = "rest"
+    balance: str = "auto"
     bore_limiter: object = "auto"
     fraction_cap: float | None = 1.5
     specialize: tuple = field(default=True)
