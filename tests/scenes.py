@@ -20,9 +20,11 @@ SCENES = {
 }
 
 
-# the runs compared across backends: order 1, order 2 with SSP-RK2, and the default at order 2
-# (MUSCL–Hancock on a wet scene, SSP-RK2 on the wet/dry one)
-RUNS = {"o1": dict(order=1), "o2_ssprk2": dict(order=2, integrator="ssprk2"), "o2": dict(order=2)}
+# the runs compared across backends: the rest balance at order 1 and at order 2 with SSP-RK2,
+# and the default at order 2 (balance="auto"; MUSCL–Hancock on a wet scene, SSP-RK2 on the
+# wet/dry one)
+RUNS = {"o1": dict(order=1, balance="rest"), "o2_ssprk2": dict(order=2, integrator="ssprk2", balance="rest"),
+        "o2": dict(order=2)}
 
 
 def run_scene(name, t_end=0.5, **options):

@@ -38,12 +38,14 @@ def test_the_gpu_shaped_sweep_runs_on_vulkan_with_the_cpu_bits(scene, tmp_path_f
     vk = np.load(out)
     for label, options in RUNS.items():
         cpu = run_scene(scene, assembly="particle", loop="parallel", **options)
-        hancock = cpu["integrator"] == "hancock"
+        # the default agrees to round-off, not bit for bit: MUSCL–Hancock's predicted states
+        # differ in the last bit on lavapipe from the second step (u != 0; measured 1.7e-14
+        # after 0.5 s; cause not found), and so do the auto balance's carried pairs on the
+        # wet/dry scene with SSP-RK2 (Newton on the Bernoulli relation; 4.9e-16 after 0.5 s,
+        # at order 1 as well); the rest balance's runs are the same bits
+        rounded = label == "o2"
         for key in ("h", "hu", "steps"):
-            if hancock and key != "steps":
-                # MUSCL–Hancock agrees to round-off, not bit for bit: the first step is the
-                # same bits; from the second (u != 0) the predicted states differ in the last
-                # bit on lavapipe (measured 1.7e-14 after 0.5 s; cause not found)
+            if rounded and key != "steps":
                 assert np.max(np.abs(cpu[key] - vk[f"{scene}_{label}_{key}"])) <= 1e-12, (scene, label, key)
             else:
                 assert np.array_equal(cpu[key], vk[f"{scene}_{label}_{key}"]), (scene, label, key)

@@ -204,12 +204,13 @@ def test_quick_bench_on_the_step_and_leveque_sets_both_balances_beside_clawpack(
     # order 1, forward Euler: the same plumbing at a quarter of order 2's compile time
     monkeypatch.setattr(bench, "BASELINE", {**bench.BASELINE, "order": 1, "integrator": "euler"})
     result = bench.run_bench(tmp_path, quick=True, problems=["step", "leveque"], sizes=[40, 80],
-                             variant_names=["base", "balance=moving"], throughput=False,
+                             variant_names=["base", "balance=rest", "balance=moving"], throughput=False,
                              skips=False, repeats=1, echo=None, progress=False)
     rows = read(tmp_path / "work_precision.csv")
     assert list(rows[0]) == bench.WP_COLUMNS and all(r["status"] == "ok" for r in rows)
     solvers = {(r["problem"], r["solver"], r["variant"].split()[0]) for r in rows}
-    expected = {(p, "sphsw_ti", v) for p in ("step", "leveque") for v in ("base", "balance=moving")}
+    expected = {(p, "sphsw_ti", v) for p in ("step", "leveque")
+                for v in ("base", "balance=rest", "balance=moving")}
     if _claw():
         expected |= {(p, "pyclaw", f"order={o}") for p in ("step", "leveque") for o in (1, 2)}
     assert solvers == expected
@@ -224,9 +225,9 @@ def test_quick_bench_on_the_step_and_leveque_sets_both_balances_beside_clawpack(
     assert set(table) == {("step", "0.001"), ("step", "0.0001"), ("leveque", "0.1"),
                           ("leveque", "0.03")}
     for r in table.values():
-        assert r["rest_s"] != "-" and r["moving_s"] != "-", r
+        assert r["auto_s"] != "-" and r["rest_s"] != "-" and r["moving_s"] != "-", r
         assert (r["pyclaw2_s"] != "-") == _claw(), r
-    assert "rest against moving balance" in bench.summary(result)
+    assert "auto, rest and moving balance" in bench.summary(result)
 
 
 def test_docs_benchmarks_is_the_report_of_the_committed_bench_run(tmp_path, monkeypatch):

@@ -19,8 +19,9 @@ to CSV files and PNG plots in one folder, and a summary table to the terminal:
   ``bump_sub`` (subcritical) bump flows to steady state, ``thacker``, ``step`` (dam break over a
   bottom step, h 1 | 0.3 over Z 0 | 0.2, walls, t = 1, exact: ``exact.step_dam_break``) and
   ``leveque`` (LeVeque's small perturbation, t = 0.2; sizes up to 3200). The terminal
-  summary sets the rest and the moving balance (``base``, ``balance=moving``; ``--quick`` runs
-  both) side by side with Clawpack order 2 on bump_sub, bump, stoker, step and leveque.
+  summary sets the balances (``base``, the default ``auto``, and ``balance=rest`` /
+  ``balance=moving``; ``--quick`` runs them too) side by side with Clawpack order 2 on bump_sub,
+  bump, stoker, step and leveque.
 - ``throughput.csv``: particle-steps per second against ``n`` for f64/f32, serial/parallel
   time loops and two schemes (``poster``: order 1, kappa 3, forward Euler; ``default``: the
   package defaults); ``memory.csv``: bytes of the solver's Taichi fields per particle.
@@ -68,7 +69,8 @@ from .scenes import (BASELINE, POSTER, PROBLEMS, THROUGHPUT_SCHEMES, _case, _thr
 # (forward Euler only with order 1, the poster variant: order 2 + Euler is unstable)
 AXES = (("integrator", ("ssprk2", "ssprk3")), ("limiter", ("minmod",)),
         ("kernel", ("wendland_c2", "cubic_spline")), ("kappa", (3.0,)),
-        ("dtype", ("f32",)), ("flux", ("rusanov",)), ("balance", ("moving",)))
+        ("dtype", ("f32",)), ("flux", ("rusanov",)),
+        ("balance", tuple(b for b in BALANCES if b != Options().balance)))
 QUICK_AXES = (("integrator", ("ssprk2",)), ("dtype", ("f32",)))
 SIZES = (100, 200, 400, 800, 1600, 3200, 6400, 12800)
 QUICK_SIZES = (100, 200, 400, 800)
@@ -316,17 +318,23 @@ def run_record(notes) -> dict:
             f"{platform.machine()}, Python {platform.python_version()}", "notes": list(notes)}
 
 
-BALANCE_COLUMNS = ["problem", "target", "rest_s", "moving_s", "pyclaw2_s", "rest/pyclaw2",
-                   "moving/pyclaw2", "moving/rest"]
+# the balances the summary sets side by side (the default and each named alternative) and
+# the ratios it shows
+SUMMARY_BALANCES = ("auto", "rest", "moving")
+BALANCE_RATIOS = (("auto", "pyclaw2"), ("rest", "pyclaw2"), ("moving", "pyclaw2"), ("auto", "rest"),
+                  ("moving", "rest"))
+BALANCE_COLUMNS = (["problem", "target"] + [f"{b}_s" for b in SUMMARY_BALANCES] + ["pyclaw2_s"]
+                   + [f"{a}/{b}" for a, b in BALANCE_RATIOS])
 
 
 def balance_table(accuracy, balances) -> list[dict]:
-    """Per problem of ``BALANCE_PROBLEMS`` and target: the time to accuracy of the rest and the
-    moving balance (``base`` or ``balance=B``, whichever has balance B; ``balances``: variant ->
-    its balance), of Clawpack order 2, and their ratios; rows only where a balance was run."""
+    """Per problem of ``BALANCE_PROBLEMS`` and target: the time to accuracy of each balance of
+    ``SUMMARY_BALANCES`` (``base`` or ``balance=B``, whichever has balance B; ``balances``:
+    variant -> its balance), of Clawpack order 2, and their ratios; rows only where a balance
+    was run."""
     def pick(balance):
         return next((v for v in ("base", f"balance={balance}") if balances.get(v) == balance), None)
-    names = {"rest": pick("rest"), "moving": pick("moving")}
+    names = {b: pick(b) for b in SUMMARY_BALANCES}
     times, hows = {}, {}
     for r in accuracy:
         ours = r["solver"] == "sphsw_ti"
@@ -339,14 +347,15 @@ def balance_table(accuracy, balances) -> list[dict]:
     for problem in BALANCE_PROBLEMS:
         _, targets = error_measure(problem)
         for target in targets:
-            t = {w: times.get((problem, target, w), math.nan) for w in ("rest", "moving", "pyclaw2")}
-            if not any((problem, target, w) in times for w in ("rest", "moving")):
+            who_all = SUMMARY_BALANCES + ("pyclaw2",)
+            t = {w: times.get((problem, target, w), math.nan) for w in who_all}
+            if not any((problem, target, w) in times for w in SUMMARY_BALANCES):
                 continue
             row = {"problem": problem, "target": f"{target:g}"}
-            for w in ("rest", "moving", "pyclaw2"):
+            for w in who_all:
                 star = "*" if hows.get((problem, target, w)) == "extrapolated" else ""
                 row[f"{w}_s"] = f"{t[w]:.3g}{star}" if math.isfinite(t[w]) else "-"
-            for a, b in (("rest", "pyclaw2"), ("moving", "pyclaw2"), ("moving", "rest")):
+            for a, b in BALANCE_RATIOS:
                 ratio = t[a] / t[b] if math.isfinite(t[a]) and math.isfinite(t[b]) else math.nan
                 row[f"{a}/{b}"] = f"{ratio:.3g}" if math.isfinite(ratio) else "-"
             rows.append(row)
@@ -376,7 +385,7 @@ def summary(result) -> str:
                   _table([c for c in TTA_COLUMNS if c != "error"], result["accuracy"])]
         balance = balance_table(result["accuracy"], result.get("balances", {}))
         if balance:
-            parts += ["", "rest against moving balance: time to accuracy [s] and ratio to "
+            parts += ["", "auto, rest and moving balance: time to accuracy [s] and ratio to "
                       "Clawpack order 2 (* extrapolated beyond the measured sizes; leveque: "
                       "relative error of the perturbation, others L1(h))",
                       _table(BALANCE_COLUMNS, balance)]

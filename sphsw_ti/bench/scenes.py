@@ -19,7 +19,8 @@ PROBLEMS = {"stoker": "stoker", "wave": "wave", "bump": "bump_transcritical",
 # the package defaults (Options), spelled out so the tables say what ran
 BASELINE = {k: Options().to_dict()[k] for k in
             ("order", "kappa", "limiter", "integrator", "kernel", "dtype", "flux")}
-POSTER = {"order": 1, "kappa": 3.0, "integrator": "euler"}     # the poster's first-order scheme
+# the poster's first-order scheme (the rest balance is its source)
+POSTER = {"order": 1, "kappa": 3.0, "integrator": "euler", "balance": "rest"}
 
 
 def _case(problem):
