@@ -225,7 +225,9 @@ class AutoBalance(PairScheme):
         (``MovingBalance.steady_pair``) and whether its bed jumps. Both members deeper than
         ``FILM`` shore depths, neither slope stencil (nearly) dry, and either a bed jump (the
         members' midpoint bottoms ``Z +- (k/2) s_Z`` differ by more than ``JUMP`` of the smaller
-        depth) or a steady flow through the pair (``q`` and ``E`` agree to ``STEADY``); never on
+        depth and by more than ``STEP_SHARPNESS`` of the bottoms themselves: a step, not a kink
+        where one member's slope closes half the gap, as at a wall's mirrored bed or the foot of
+        a coarse bump) or a steady flow through the pair (``q`` and ``E`` agree to ``STEADY``); never on
         a flat stretch (every pair keeps uniform flow there). It reads only the pair's two
         states and slopes: both members see one decision."""
         h_L, h_R = state_L.h, state_R.h
@@ -243,7 +245,8 @@ class AutoBalance(PairScheme):
                 gap = (limiters.between(Z_R - half * slopes_R.Z, Z_L, Z_R)
                        - limiters.between(Z_L + half * slopes_L.Z, Z_L, Z_R))
                 flat = flat and slopes_L.Z == 0.0 and slopes_R.Z == 0.0
-            if ti.abs(gap) > self.real(JUMP) * ti.min(h_L, h_R):
+            if (ti.abs(gap) > self.real(JUMP) * ti.min(h_L, h_R)
+                    and ti.abs(gap) > self.real(STEP_SHARPNESS) * ti.abs(Z_R - Z_L)):
                 jump = 1
             if flat:
                 out = False
