@@ -31,7 +31,7 @@ across a bed jump);
 import taichi as ti
 
 from . import limiters
-from .base import BORE_SPEED, PairScheme
+from .base import PairScheme
 from .moving import MovingBalance
 from .records import Record
 from .rest import RestBalance
@@ -45,12 +45,26 @@ FILM = 1e3
 # steady: q and the head E agree to STEADY relative (a discrete steady state: to round-off)
 JUMP = 0.03
 STEADY = 1e-13
+# order 2: a stencil straddles a bed jump where its bed curvature |Z0 - 2 Z1 + Z2| is above JUMP
+# of the depth and above STEP_SHARPNESS of its larger bed difference (one difference at least
+# four times the other, or of the other sign), not at a kink of a steep bed (MacDonald's bed
+# where its flow jumps falls by 0.070, 0.042, 0.014 per spacing over 0.57 of depth at n = 400)
+STEP_SHARPNESS = 0.75
 # a pair that is not carried takes the hydrostatic pair at order 2 instead of the rest pair
-# across a moving shock -- a compression u_L - u_R above SHOCK of sqrt(g (h_L + h_R) / 2) whose
-# speed |dq / dh| is above base.BORE_SPEED of sqrt(g (h_L + h_R) / 2) (a stationary jump keeps
-# the rest pair: the hydrostatic one made the bump's jump 36 % worse) -- where both depths are
-# at least SHORE times the bed's change across the pair (not a shoreline)
+# across a moving shock over a raised bed (a member's X < 1: the rest pair is conservative
+# where both are 1) -- a compression u_L - u_R above SHOCK of c = sqrt(g (h_L + h_R) / 2)
+# whose speed |dq / dh| is above SHOCK_SPEED c -- where both depths are at least SHORE times
+# the bed's change across the pair (not a shoreline). A stationary jump keeps the rest pair:
+# while it settles its pairs show |dq / dh| up to half of c, and switching them to the
+# hydrostatic pair and back keeps it from settling (a limit cycle). A bore into still water
+# (or water moving its way) runs faster than c, |dq / dh| >= c sqrt(h_behind / h_ahead); one
+# running against a current (a bore reflected from a wall) may be slower and keeps the rest pair.
 SHOCK = 0.02
+SHOCK_SPEED = 1.0
+# a subcritical carry that thins a member by more than THINNING falls back to the hydrostatic
+# pair (MovingBalance._thinned): a lake's noise over a spike of 99 % of the depth (r = 99) grew
+# to |H - H0| = 64 in 0.1 s
+THINNING = 10.0
 SHORE = 4.0
 
 
@@ -62,8 +76,8 @@ class AutoBalance(PairScheme):
         super().__init__(choices, fields)
         real = self.real
         self.rest = RestBalance(choices, fields)
-        # only supercritical carries are guarded against halving: this balance carries no films
-        self.moving = MovingBalance(choices, fields, halving_guard="super")
+        # this balance carries no films: a subcritical carry may thin a member by THINNING
+        self.moving = MovingBalance(choices, fields, thinning=(THINNING, 2.0))
         self.State = Record(real, ("h", "H", "u", "X", "Z", "c"))
         self.Slopes = Record(real, ("q_f", "q_b", "E_f", "E_b", "bore", "Z", "H", "u", "X", "dry",
                                     "steady"))
@@ -108,40 +122,44 @@ class AutoBalance(PairScheme):
     def slopes_of(self, st0, st1, st2):
         """Order 2: the moving balance's slopes of ``(q, E, Z)`` and the rest balance's of
         ``(H, u, X)`` (each with its bore limiter). The latter are zero where the stencil
-        straddles a bed jump (``|Z0 - 2 Z1 + Z2|`` above ``JUMP h1`` and above half the larger
-        bed difference): ``H``, ``u`` and ``X`` jump there with the flow's steady state, and a
+        straddles a bed jump (``|Z0 - 2 Z1 + Z2|`` above ``JUMP h1`` and above ``STEP_SHARPNESS``
+        of the larger bed difference): ``H``, ``u`` and ``X`` jump there with the flow's steady state, and a
         slope across it leaves the particle next to the step free to drift. ``steady = 1``
         there and where ``q`` and ``E`` are constant to ``STEADY`` over a bed that is not flat.
-        Each part only where it is read (Taichi's ``and`` does not short-circuit: nested ``if`` s)."""
+        Each part only where it is read (Taichi's ``and`` does not short-circuit: nested ``if`` s):
+        the slopes of ``(q, E)`` only over a stencil whose bed is not flat."""
         out = self.Slopes.zero()
         if ti.static(self.order == 2):
             if ti.min(st0.h, st1.h, st2.h) <= self.real(self.shore_depth):
                 out.dry = ti.cast(1.0, self.real)          # MovingBalance.slopes_of's test
             else:
-                q0, E0 = self.moving.steady_variables(st0.h, st0.u, st0.Z)
-                q1, E1 = self.moving.steady_variables(st1.h, st1.u, st1.Z)
-                q2, E2 = self.moving.steady_variables(st2.h, st2.u, st2.Z)
-                out.q_f, out.q_b, out.E_f, out.E_b = q2 - q1, q1 - q0, E2 - E1, E1 - E0
-                if ti.static(self.limits_bores):
-                    if self.moving_bore(st0, st1, st2):
-                        out.bore = 1.0
                 limit = ti.static(self.limiter)
                 out.Z = limit(st2.Z - st1.Z, st1.Z - st0.Z)
                 curv = ti.abs(st0.Z - 2.0 * st1.Z + st2.Z)
-                if (curv <= self.real(JUMP) * st1.h
-                        or curv <= 0.5 * ti.max(ti.abs(st2.Z - st1.Z), ti.abs(st1.Z - st0.Z))):
+                if (curv <= self.real(JUMP) * st1.h or curv <= self.real(STEP_SHARPNESS)
+                        * ti.max(ti.abs(st2.Z - st1.Z), ti.abs(st1.Z - st0.Z))):
                     rs = self.rest.slopes_of(self._as_rest(st0), self._as_rest(st1),
                                              self._as_rest(st2))
                     out.H, out.u, out.X = rs.H, rs.u, rs.X
                 else:
                     out.steady = 1.0
-                if out.steady == 0.0 and (st0.Z != st1.Z or st1.Z != st2.Z):
-                    tol = self.real(STEADY)
-                    dq = ti.max(ti.abs(q2 - q1), ti.abs(q1 - q0))
-                    if dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2)):
-                        dE = ti.max(ti.abs(E2 - E1), ti.abs(E1 - E0))
-                        if dE <= tol * (E0 + E1 + E2):
-                            out.steady = 1.0
+                if st0.Z != st1.Z or st1.Z != st2.Z:
+                    # (on a flat stencil no pair reads them: its pairs have Z_L = Z_R and, the
+                    # limiter giving 0 where one difference is 0, flat midpoint bottoms)
+                    q0, E0 = self.moving.steady_variables(st0.h, st0.u, st0.Z)
+                    q1, E1 = self.moving.steady_variables(st1.h, st1.u, st1.Z)
+                    q2, E2 = self.moving.steady_variables(st2.h, st2.u, st2.Z)
+                    out.q_f, out.q_b, out.E_f, out.E_b = q2 - q1, q1 - q0, E2 - E1, E1 - E0
+                    if ti.static(self.limits_bores):
+                        if self.moving_bore(st0, st1, st2):
+                            out.bore = 1.0
+                    if out.steady == 0.0:
+                        tol = self.real(STEADY)
+                        dq = ti.max(ti.abs(q2 - q1), ti.abs(q1 - q0))
+                        if dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2)):
+                            dE = ti.max(ti.abs(E2 - E1), ti.abs(E1 - E0))
+                            if dE <= tol * (E0 + E1 + E2):
+                                out.steady = 1.0
         return out
 
     @ti.func
@@ -160,6 +178,46 @@ class AutoBalance(PairScheme):
                 out = self.State.type(h=r.h, H=r.H, u=r.u, X=r.X, Z=state.Z, c=r.c)
         return out
 
+    # ------------------------------------------------------------ an open end's ghosts
+    steady_ghosts = True
+
+    @ti.func
+    def steady_ghost(self, h: ti.template(), hu: ti.template(), Z: ti.template(), e,
+                     inward: ti.template(), h_o, hu_o, ghost):
+        """``(h_g, hu_g, ok)``: ghost ``ghost`` of an open end on the steady state of the
+        boundary's state ``(h_o, hu_o)`` over the edge particle ``e``'s bed (from the
+        characteristics, so a transmissive end keeps its far field) -- carried along ``q`` and
+        the head ``E`` from ``Z_e`` to ``Z_ghost`` on its branch (``MovingBalance._carry``) --
+        where the last three particles
+        (deeper than ``FILM`` shore depths) and the boundary's state ``(h_o, hu_o)`` over the
+        edge's bed hold one ``q`` and ``E`` to ``STEADY``; ``ok = 0`` (keep the continued
+        ghost) elsewhere, and where the head does not reach ``Z_ghost``. The continued ghost
+        (``boundaries.ghosts.continue_ghost``) follows ``H`` and ``hu`` linearly: off a moving
+        steady state by ``O(dx^2)``, which the carried pairs would then not keep."""
+        e1 = e + inward
+        e2 = e1 + inward
+        film = self.real(FILM) * self.real(self.shore_depth)
+        ok = 0
+        h_g, hu_g = h[ghost], hu[ghost]
+        if ti.min(h[e], h[e1], h[e2], h_o) > film:
+            q0, E0 = self.moving.steady_variables(h[e], hu[e] / h[e], Z[e])
+            q1, E1 = self.moving.steady_variables(h[e1], hu[e1] / h[e1], Z[e1])
+            q2, E2 = self.moving.steady_variables(h[e2], hu[e2] / h[e2], Z[e2])
+            qo, Eo = self.moving.steady_variables(h_o, hu_o / h_o, Z[e])
+            tol = self.real(STEADY)
+            dq = ti.max(ti.abs(q1 - q0), ti.abs(q2 - q1), ti.abs(qo - q0))
+            dE = ti.max(ti.abs(E1 - E0), ti.abs(E2 - E1), ti.abs(Eo - E0))
+            if (dq <= tol * (ti.abs(q0) + ti.abs(q1) + ti.abs(q2))
+                    and dE <= tol * (E0 + E1 + E2)):
+                g = self.real(self.g_value)
+                sub = 0
+                if qo * qo < g * h_o * h_o * h_o:
+                    sub = 1
+                x, reach = self.moving._carry(h_o, qo, Z[ghost] - Z[e], sub)
+                if reach == 1 and x > 0.0:
+                    ok, h_g, hu_g = 1, x, qo
+        return h_g, hu_g, ok
+
     # ------------------------------------------------------------ one pair
     @ti.func
     def _carried(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R):
@@ -167,7 +225,9 @@ class AutoBalance(PairScheme):
         (``MovingBalance.steady_pair``) and whether its bed jumps. Both members deeper than
         ``FILM`` shore depths, neither slope stencil (nearly) dry, and either a bed jump (the
         members' midpoint bottoms ``Z +- (k/2) s_Z`` differ by more than ``JUMP`` of the smaller
-        depth) or a steady flow through the pair (``q`` and ``E`` agree to ``STEADY``); never on
+        depth and by more than ``STEP_SHARPNESS`` of the bottoms themselves: a step, not a kink
+        where one member's slope closes half the gap, as at a wall's mirrored bed or the foot of
+        a coarse bump) or a steady flow through the pair (``q`` and ``E`` agree to ``STEADY``); never on
         a flat stretch (every pair keeps uniform flow there). It reads only the pair's two
         states and slopes: both members see one decision."""
         h_L, h_R = state_L.h, state_R.h
@@ -185,7 +245,8 @@ class AutoBalance(PairScheme):
                 gap = (limiters.between(Z_R - half * slopes_R.Z, Z_L, Z_R)
                        - limiters.between(Z_L + half * slopes_L.Z, Z_L, Z_R))
                 flat = flat and slopes_L.Z == 0.0 and slopes_R.Z == 0.0
-            if ti.abs(gap) > self.real(JUMP) * ti.min(h_L, h_R):
+            if (ti.abs(gap) > self.real(JUMP) * ti.min(h_L, h_R)
+                    and ti.abs(gap) > self.real(STEP_SHARPNESS) * ti.abs(Z_R - Z_L)):
                 jump = 1
             if flat:
                 out = False
@@ -206,7 +267,10 @@ class AutoBalance(PairScheme):
         that critical state at the brink carried down ``U``'s head on the supercritical branch.
         ``D* = D``, ``Phi_U = F^q + f^q(U) - f^q(U*)``, ``Phi_D = F^q``. Returns ``(ok, h*_L,
         h*_R, u*_L, u*_R, corr_L, corr_R)``; ``ok = 0`` where ``U`` is supercritical, at rest,
-        or its head is below the top."""
+        its head is below the top, or the flow is not controlled there: over an up-step a
+        steady state of ``U`` climbs it (``e > 1.5 h_c``: the carry was refused for another
+        reason, ``MovingBalance._thinned``), over a down-step ``D`` is subcritical with a
+        steady state of its own reaching the brink (a drowned step)."""
         g = self.real(self.g_value)
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
         h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
@@ -216,13 +280,23 @@ class AutoBalance(PairScheme):
         corr_L = ti.cast(0.0, self.real)
         corr_R = ti.cast(0.0, self.real)
         right = q_L + q_R > 0.0
-        h_U, q_U, Z_U, Z_D = h_R, q_R, Z_R, Z_L
+        h_U, q_U, Z_U, h_D, q_D, Z_D = h_R, q_R, Z_R, h_L, q_L, Z_L
         if right:
-            h_U, q_U, Z_U, Z_D = h_L, q_L, Z_L, Z_R
+            h_U, q_U, Z_U, h_D, q_D, Z_D = h_L, q_L, Z_L, h_R, q_R, Z_R
         if q_U != 0.0 and q_U * q_U < g * h_U * h_U * h_U:
             E_U = h_U + q_U * q_U / (2.0 * g * h_U * h_U) + Z_U
             e = E_U - ti.max(Z_U, Z_D)
-            if e > 0.0:
+            # controlled: an up-step that no steady state of U climbs (e <= 1.5 h_c, i.e.
+            # 8 g e^3 <= 27 q_U^2), or a brink whose downstream D is dry, supercritical, or
+            # subcritical with no steady state of its own reaching the brink (a drowned step
+            # is not controlled)
+            control = e > 0.0 and 8.0 * g * e * e * e <= 27.0 * q_U * q_U
+            if Z_D < Z_U and e > 0.0:
+                control = True
+                if h_D > self.real(self.shore_depth) and q_D * q_D < g * h_D * h_D * h_D:
+                    e_D = h_D + q_D * q_D / (2.0 * g * h_D * h_D) + Z_D - Z_U
+                    control = e_D <= 0.0 or 8.0 * g * e_D * e_D * e_D <= 27.0 * q_D * q_D
+            if control:
                 ok = 1
                 hc = 2.0 * e / 3.0
                 uc = ti.sqrt(g * hc)
@@ -297,8 +371,10 @@ class AutoBalance(PairScheme):
         """The pair ``(L, L + k)``: carried along its steady state (``_carried``,
         ``MovingBalance.steady_pair``); else across a bed jump the critical state
         (``_critical``); else the rest pair (``_rest_pair``), or the hydrostatic pair at order 2
-        (``_hydrostatic``) across a moving shock away from shorelines, where the rest pair is not
-        conservative with ``X < 1`` (a dam break on a raised bed converges to a wrong shock)."""
+        (``_hydrostatic``) across a moving shock over a raised bed away from shorelines, where
+        the rest pair is not conservative with ``X < 1`` (a dam break on a raised bed converges
+        to a wrong shock). On a bed at the datum everywhere (``X = 1``) every pair is the rest
+        pair, the flat one: ``pair_scheme`` compiles the rest balance's flat path there."""
         g = self.real(self.g_value)
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
         h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
@@ -316,11 +392,12 @@ class AutoBalance(PairScheme):
         rest = 0
         if wb == 0 and crit == 0:
             rest = 1
-            if u_L > u_R:         # (a compression at all: the shock test's cheap half first)
+            # (a compression at all, over a raised bed: the shock test's cheap half first)
+            if u_L > u_R and (state_L.X < 1.0 or state_R.X < 1.0):
                 if (u_L - u_R > self.real(SHOCK) * ti.sqrt(0.5 * g * (h_L + h_R))
                         and ti.min(h_L, h_R) >= self.real(SHORE) * ti.abs(Z_R - Z_L)
                         and ti.abs(h_R * u_R - h_L * u_L)
-                        > self.real(BORE_SPEED) * ti.abs(h_R - h_L) * ti.sqrt(0.5 * g * (h_L + h_R))):
+                        > self.real(SHOCK_SPEED) * ti.abs(h_R - h_L) * ti.sqrt(0.5 * g * (h_L + h_R))):
                     rest = 0
                     hs_L, hs_R, us_L, us_R, corr_L, corr_R = self._hydrostatic(
                         k, state_L, state_R, slopes_L, slopes_R)
