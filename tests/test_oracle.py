@@ -89,7 +89,9 @@ def test_solver_matches_the_numpy_oracle(name):
     bc = opts.pop("bc")
     family = scenes(sorted(CONFIGS).index(name) + 11)
     Z0, h0, hu0 = family[0]
-    sim = sphsw_ti.Simulation(DOMAIN, N, topography=Z0, h0=h0, hu0=hu0, bc=bc, cfl=0.9, **opts)
+    # the oracle is the rest balance's (the poster's scheme; the default balance="auto" composes it)
+    sim = sphsw_ti.Simulation(DOMAIN, N, topography=Z0, h0=h0, hu0=hu0, bc=bc, cfl=0.9,
+                              balance="rest", **opts)
     assert "wet" not in sim.specialized and "flat" not in sim.specialized
     scheme = oracle.Scheme(
         coefficients=oracle.pair_coefficients(opts["kernel"], opts["kappa"], sim.dx),
