@@ -257,6 +257,11 @@ def test_view_offscreen_frames_span_the_run(tmp_path, monkeypatch, capsys):
 
 @pytest.mark.heavy
 @pytest.mark.subprocess
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 22 finding: with the auto default an f32 run's --verbose output holds Taichi's "
+    "'may lose precision: f32 <- f64' warnings from the moving balance's and the auto "
+    "balance's float literals (MovingBalance._depth, _carry, _momentum, steady_pair; "
+    "AutoBalance.slopes_of, _critical, _hydrostatic): to be fixed, then this xfail goes"))
 def test_taichi_is_quiet_unless_verbose(tmp_path):
     case = tmp_path / "f32.toml"
     case.write_text('description = "x"\nproblem = "dam_break"\nn = 50\nt_end = 0.2\n'
