@@ -179,7 +179,7 @@ class Simulation:
 
     def _switch(self, **changes):
         """Rebuild the solver with other specializations; the fields (and state) stay."""
-        self.solver = build(self._fields, dataclasses.replace(self.solver.choices, **changes))
+        self.solver = build(self._fields, dataclasses.replace(self.choices, **changes))
 
     def _write_topography(self):
         Z_all = self.scene.ghost_bed(self._Z_user, self.z_datum, self.choices.ghost_width)
@@ -459,14 +459,14 @@ class Simulation:
         solver = self.solver
         fld = self._fields
         budget0 = budget
-        if solver.choices.fixed_step or self.options.dt is not None:
+        if self.choices.fixed_step or self.options.dt is not None:
             bound = self.dt_bound()
             if self.options.dt > bound and self.t < t_end:
                 raise ValueError(f"dt={self.options.dt:g} is above the positivity bound "
                                  f"{bound:.4g} for the current state (1 / (lambda_max * "
                                  f"sum c_k), lambda_max={float(fld.lam[None]):.4g}); lower dt or "
                                  f"leave it adaptive (dt=None)")
-        if solver.choices.wet:      # to redo this call on the general path if a particle dries
+        if self.choices.wet:      # to redo this call on the general path if a particle dries
             if getattr(self, "_saved", None) is None:     # device arrays: no host round trip
                 size = fld.size + 2 * fld.G
                 self._saved = (ti.ndarray(fld.real, size), ti.ndarray(fld.real, size))
@@ -491,7 +491,7 @@ class Simulation:
             if time.perf_counter() - t0 < 0.05:
                 chunk = min(chunk * 2, 1 << 20)
             budget -= self.steps - steps_before
-            if solver.choices.wet and fld.dried[None]:
+            if self.choices.wet and fld.dried[None]:
                 fld.dried[None] = 0
                 self._switch(wet=False)
                 self.solver.stepper.restore_state(saved[0], saved[1])
@@ -499,7 +499,7 @@ class Simulation:
                 if saved[3] is not None:
                     self.solver.source_fields.vol.from_numpy(saved[3])
                 return self._advance(t_end, budget0)
-            if solver.choices.fixed_step:
+            if self.choices.fixed_step:
                 solver.refresh_speed()      # no reduction each step: once a round for the check
             lam = float(fld.lam[None])
             if self.options.dt is not None and self.options.dt * lam * self._bound_sum > 1.0:
