@@ -28,6 +28,12 @@ upwinded by the sign of ``F^H``.
 Ghosts: ``G = K (+1 at order 2)`` particles a side, mirror images at a wall (``h``, ``-hu``,
 ``Z``), copies from the other end for periodic boundaries.
 
+Irregular particles (``Scheme.x``, issue 23): ``c_k`` at unit spacing, ghosts mirrored across
+the ends (``2a - x``) or shifted by the period, ``omega_i = sum_k c_k (x_{i+k} - x_{i-k}) / 2``,
+rates ``A[f]_i / omega_i``; order 2's differences per unit length (over the actual gaps) and
+the midpoint at half the pair's distance; the step bound's speed at ``i`` times the largest
+``1 / omega_j`` over ``|j - i| <= K``; clipped mass ``sum omega_i (-h_i)``.
+
 Time: SSP stages in increment form ``dst = u0 + (1 - a)(src + dt L(src) - u0)``, ``h < 0``
 clipped to ``(0, 0)``; ``dt = cfl / (lambda abs_sum)`` from the wave speed
 ``max |u| + sqrt(g H)`` of the step's start (``abs_sum = sum_k c_k``, doubled at order 2); an
@@ -140,6 +146,8 @@ class Scheme:
     x_ratio: float = 1.5        # X_ij <= x_ratio X*_ij (docs/tall_topography.md); None: off
     balance: str = "rest"       # "moving": moving_rates (docs/fully_well_balanced.md)
     bore_limiter: str | None = "minmod"     # H, u, X at moving bores (order 2); None: limiter
+    x: object = None            # irregular particles: their positions (None: the lattice)
+    domain: tuple = (0.0, 10.0)
 
     @property
     def K(self):
@@ -157,6 +165,24 @@ class Scheme:
     @property
     def weights(self):
         return {"euler": (0.0,), "ssprk2": (0.0, 0.5)}[self.integrator]
+
+
+def geometry(s: Scheme):
+    """Irregular particles: ``(x over -G .. n + G - 1, omega_i, speed scale over 0 .. n-1)``."""
+    x, G, K = np.asarray(s.x, dtype=np.float64), s.G, s.K
+    a, b = s.domain
+    P = G + K
+    if s.bc == "periodic":
+        xe = np.concatenate([x[-P:] - (b - a), x, x[:P] + (b - a)])
+    else:
+        xe = np.concatenate([2 * a - x[:P][::-1], x, 2 * b - x[-P:][::-1]])
+    n = x.size
+    omega = np.zeros(n + 2 * P)
+    for i in range(K, n + 2 * P - K):
+        omega[i] = sum(c * 0.5 * (xe[i + k] - xe[i - k]) for k, c in enumerate(s.coefficients, 1))
+    scale = np.array([max(1.0 / omega[j] for j in range(i - K, i + K + 1))
+                      for i in range(P, P + n)])
+    return xe[K:-K], omega[P:P + n], scale
 
 
 def with_ghosts(s: Scheme, h, hu, Z):
@@ -178,8 +204,11 @@ def velocity(s: Scheme, h, hu):
 
 
 def wave_speed(s: Scheme, h, hu, Z) -> float:
-    """``max |u| + sqrt(g H)`` over the real particles."""
-    return float(np.max(np.abs(velocity(s, h, hu)) + np.sqrt(s.g * (h + Z))))
+    """``max |u| + sqrt(g H)`` over the real particles (times the speed scale, irregular)."""
+    speed = np.abs(velocity(s, h, hu)) + np.sqrt(s.g * (h + Z))
+    if s.x is not None:
+        speed = speed * geometry(s)[2]
+    return float(np.max(speed))
 
 
 def _branch_root(e, k, hc, sub):
@@ -270,6 +299,9 @@ def moving_rates(s: Scheme, h, hu, Z):
         PhiL, PhiR = F_q + corrL, F_q + corrR
         rate_h -= c * (F_h[k:] - F_h[:n])
         rate_hu -= c * (PhiL[k:] - PhiR[:n])
+    if s.x is not None:
+        omega = geometry(s)[1]
+        rate_h, rate_hu = rate_h / omega, rate_hu / omega
     return rate_h, rate_hu
 
 
@@ -283,15 +315,18 @@ def rates(s: Scheme, h, hu, Z):
     with np.errstate(divide="ignore", invalid="ignore"):
         X = np.where(H > 0.0, he / H, 1.0)
     u = velocity(s, he, hue)
+    xe = None if s.x is None else geometry(s)[0]
     if s.order == 2:           # slopes of (H, u, X) at every particle with both neighbours
         slope = {}
         bore = moving_bore(s, he, u, H) if s.bore_limiter is not None else None
         for name, q in (("H", H), ("u", u), ("X", X)):
             sl = np.zeros_like(q)
-            sl[1:-1] = limiter(s.limiter, q[2:] - q[1:-1], q[1:-1] - q[:-2])
+            fwd, bwd = q[2:] - q[1:-1], q[1:-1] - q[:-2]
+            if xe is not None:            # per unit length over the actual gaps
+                fwd, bwd = fwd / (xe[2:] - xe[1:-1]), bwd / (xe[1:-1] - xe[:-2])
+            sl[1:-1] = limiter(s.limiter, fwd, bwd)
             if bore is not None:
-                sl[1:-1] = np.where(bore, limiter(s.bore_limiter, q[2:] - q[1:-1],
-                                                  q[1:-1] - q[:-2]), sl[1:-1])
+                sl[1:-1] = np.where(bore, limiter(s.bore_limiter, fwd, bwd), sl[1:-1])
             slope[name] = sl
         near = np.zeros(he.size, dtype=bool)
         near[1:-1] = np.minimum(np.minimum(he[:-2], he[1:-1]), he[2:]) <= 1e-6 * s.h_scale
@@ -312,11 +347,12 @@ def rates(s: Scheme, h, hu, Z):
             bank = right_dry | left_dry
         if s.order == 2:
             smooth = ~bank & ~near[Ls] & ~near[Rs]
+            reach = 0.5 * k if xe is None else 0.5 * (xe[Rs] - xe[Ls])
             new = {}
             for name, qL, qR in (("H", HL, HR), ("u", uL, uR), ("X", XL, XR)):
                 lo, hi = np.minimum(qL, qR), np.maximum(qL, qR)
-                new[name] = (np.where(smooth, np.clip(qL + 0.5 * k * slope[name][Ls], lo, hi), qL),
-                             np.where(smooth, np.clip(qR - 0.5 * k * slope[name][Rs], lo, hi), qR))
+                new[name] = (np.where(smooth, np.clip(qL + reach * slope[name][Ls], lo, hi), qL),
+                             np.where(smooth, np.clip(qR - reach * slope[name][Rs], lo, hi), qR))
             (HL, HR), (uL, uR), (XL, XR) = new["H"], new["u"], new["X"]
         F_H, F_q = flux(s.flux, HL, uL, HR, uR, g)
         F_H = np.where(bank, 0.0, F_H)
@@ -347,6 +383,9 @@ def rates(s: Scheme, h, hu, Z):
     rate_h = -acc[0]
     rate_hu = (-acc[1] + 0.5 * g * (acc[2] + H_i * H_i * acc[4])
                - g * x_bar * H_i * (acc[3] + H_i * acc[5]))
+    if xe is not None:
+        omega = geometry(s)[1]
+        rate_h, rate_hu = rate_h / omega, rate_hu / omega
     return rate_h, rate_hu
 
 
@@ -374,7 +413,10 @@ class Stepper:
             h = u0[0] + (1.0 - a) * (h - u0[0])
             hu = u0[1] + (1.0 - a) * (hu - u0[1])
         dry = h <= 0.0
-        self.clipped += float(np.sum(-h[h < 0.0])) * self.dx
+        if self.s.x is None:
+            self.clipped += float(np.sum(-h[h < 0.0])) * self.dx
+        else:
+            self.clipped += float(np.sum(np.where(h < 0.0, -h, 0.0) * geometry(self.s)[1]))
         return np.where(dry, 0.0, h), np.where(dry, 0.0, hu)
 
     def step(self):

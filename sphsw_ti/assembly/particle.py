@@ -30,7 +30,7 @@ class ParticleAssembly(Assembly):
         sl = self.scheme.Slopes.zero()
         if ti.static(self.order == 2):
             prev, nxt = self._state(hb, hub, m - 1), self._state(hb, hub, m + 1)
-            sl = self.scheme.slopes_of(prev, st, nxt)
+            sl = self.scheme.slopes_of(m, prev, st, nxt)
             st = self.update.predict(m, st, sl, f)
         return st, sl
 
@@ -39,7 +39,7 @@ class ParticleAssembly(Assembly):
         """The pair ``(L, L + k)``'s values, as every assembly evaluates them."""
         st_L, sl_L = self.member(hb, hub, L, f)
         st_R, sl_R = self.member(hb, hub, L + k, f)
-        return self.scheme.pair(k, st_L, st_R, sl_L, sl_R)
+        return self.scheme.pair(k, L, st_L, st_R, sl_L, sl_R)
 
     @ti.func
     def rates(self, hb: ti.template(), hub: ti.template(), i, f):

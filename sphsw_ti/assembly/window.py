@@ -107,8 +107,8 @@ class WindowAssembly(Assembly):
             preds = ti.Matrix.zero(self.real, K + 1 if ti.static(sch.predicted) else 1, S)
             if ti.static(self.order == 2):
                 for j in ti.static(range(K + 1)):
-                    sl = sch.slopes_of(State.row(states, j), State.row(states, j + 1),
-                                       State.row(states, j + 2))
+                    sl = sch.slopes_of(start - K + j, State.row(states, j),
+                                       State.row(states, j + 1), State.row(states, j + 2))
                     self._store(slopes, j, Slopes, sl)
                     if ti.static(sch.predicted):
                         self._store(preds, j, State,
@@ -117,7 +117,7 @@ class WindowAssembly(Assembly):
             for m in range(start - K, end):
                 own = self._member(states, preds, 0)
                 own_slopes = Slopes.row(slopes, 0)
-                rights = [sch.pair(k, own, self._member(states, preds, k), own_slopes,
+                rights = [sch.pair(k, m, own, self._member(states, preds, k), own_slopes,
                                    Slopes.row(slopes, k)) for k in ti.static(range(1, K + 1))]
                 if m >= start:
                     sums = sch.start_sums()
@@ -148,8 +148,8 @@ class WindowAssembly(Assembly):
                         if ti.static(sch.predicted):
                             for c in ti.static(range(S)):
                                 preds[j, c] = preds[j + 1, c]
-                    sl = sch.slopes_of(State.row(states, K), State.row(states, K + 1),
-                                       State.row(states, K + 2))
+                    sl = sch.slopes_of(m + K + 1, State.row(states, K),
+                                       State.row(states, K + 1), State.row(states, K + 2))
                     self._store(slopes, K, Slopes, sl)
                     if ti.static(sch.predicted):
                         self._store(preds, K, State,

@@ -74,16 +74,16 @@ class Phases:
         if ti.static(which == 0):
             self.states[i + 1] = State.pack(sch.state_of(fld.h[i], fld.hu[i], fld.Z[i]))
         elif ti.static(which == 1):
-            self.slopes[i + 1] = Slopes.pack(sch.slopes_of(State.unpack(self.states[i]),
+            self.slopes[i + 1] = Slopes.pack(sch.slopes_of(i, State.unpack(self.states[i]),
                                                            State.unpack(self.states[i + 1]),
                                                            State.unpack(self.states[i + 2])))
         elif ti.static(which == 2):
             self.pairs[i] = Pair.pack(self.scheme1.pair(
-                1, State.unpack(self.states[i]), State.unpack(self.states[i + 1]),
+                1, i, State.unpack(self.states[i]), State.unpack(self.states[i + 1]),
                 Slopes.unpack(self.slopes[i]), Slopes.unpack(self.slopes[i + 1])))
         elif ti.static(which == 3):
             self.pairs[i] = Pair.pack(sch.pair(
-                1, State.unpack(self.states[i]), State.unpack(self.states[i + 1]),
+                1, i, State.unpack(self.states[i]), State.unpack(self.states[i + 1]),
                 Slopes.unpack(self.slopes[i]), Slopes.unpack(self.slopes[i + 1])))
         elif ti.static(which == 4):
             sums = sch.accumulate(sch.start_sums(), self.fld.real(1.0),

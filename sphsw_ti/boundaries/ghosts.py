@@ -419,8 +419,8 @@ class Ghosts:
             if ti.static(self.specs[side].is_open and self.extend and self.scheme.steady_ghosts):
                 self._steady_ghosts(hb, hub, n, OUTWARD[side], h_g, hu_g)
             if ti.static(self.specs[side].is_open):
-                speed = ti.max(speed, self.scheme.wave_speed(
-                    h_g, hu_g, f.Z[-1 if ti.static(OUTWARD[side] < 0) else n]))
+                edge_ghost = -1 if ti.static(OUTWARD[side] < 0) else n
+                speed = ti.max(speed, self.scheme.speed_at(edge_ghost, h_g, hu_g, f.Z[edge_ghost]))
                 if ti.static(self.scheme.wet):      # (nearly) dry ghosts need the general path
                     for m in ti.static(range(self.G)):
                         if hb[-1 - m if ti.static(OUTWARD[side] < 0) else n + m] <= dry:

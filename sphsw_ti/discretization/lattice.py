@@ -108,6 +108,8 @@ class UniformLattice:
     n: int
     gradient: LatticeGradient
 
+    irregular = False       # the fast special case (discretization/particles.py: any particles)
+
     @classmethod
     def build(cls, domain, n, kernel, kappa, order) -> "UniformLattice":
         """The lattice of ``n`` particles on ``domain = (a, b)`` for ``kernel`` at ``kappa``;

@@ -77,7 +77,11 @@ class EnsembleFields:
     so the host reads and writes them in a few transfers."""
 
     def __init__(self, capacity, size, G, real, n_buffers, n_chunks, halos, table_rows,
-                 rain_steps, reach=1):
+                 rain_steps, reach=1, irregular=False):
+        if irregular:
+            raise ValueError("an Ensemble runs on the uniform lattice (n=); positions= and "
+                             "resolution= are for a Simulation")
+        self.irregular = False
         self.capacity, self.size, self.G, self.real = capacity, size, G, real
         n = size
         self.n_buffers, self.n_chunks, self.has_halos = n_buffers, n_chunks, halos

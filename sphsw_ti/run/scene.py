@@ -205,4 +205,5 @@ class Scene:
         bc = tuple(tabled(spec) for spec in self.bc) if per_member else self.bc
         return Choices.of(self.options, integrator=self.integrator, assembly=assembly,
                           reach=self.lattice.reach, bc=bc, source=self.source,
+                          irregular=self.lattice.irregular,
                           sources=self.sources.spec, **chosen)

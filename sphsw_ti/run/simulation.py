@@ -15,7 +15,9 @@ import taichi as ti
 
 from ..boundaries.series import SERIES_WINDOW, CallableWindow, table_rows, write_tables
 from ..boundaries.specs import EVENTS
+from ..boundaries.specs import PERIODIC
 from ..discretization.lattice import SIDES, UniformLattice
+from ..discretization.particles import IrregularParticles
 from ..runtime import backend, memory
 from ..runtime.crossover import loop_for
 from ..runtime.pool import POOL
@@ -62,7 +64,11 @@ class Simulation:
     """Shallow water with topography by the well-balanced SPH–FV hybrid scheme.
 
     Particles sit at ``x_i = a + (i + 1/2) dx``, ``dx = (b - a)/n`` (the uniform lattice,
-    ``discretization.lattice``). ``topography``, ``h0`` and ``hu0`` are each a number, a
+    ``discretization.lattice``), or anywhere: ``positions`` (an increasing array inside the
+    domain; ``n`` follows from it) or ``resolution`` (a density of ``x``, a callable or a table
+    ``[(x, r), ...]``: ``n`` particles with spacing proportional to ``1 / resolution``), on
+    which the poster's operator runs with its quadrature weights (``discretization.particles``,
+    ``weights``). ``topography``, ``h0`` and ``hu0`` are each a number, a
     callable of ``x`` or an array of length ``n``. ``bc`` is one boundary spec or
     ``(left, right)`` (``boundaries.specs``; values may be time series, ``bc_base`` the folder
     a CSV table path is read from). The scheme, time loop and backend are ``Options``: pass
@@ -78,12 +84,22 @@ class Simulation:
     current state is refused. What the scene does not need is compiled away (``specialized``).
     """
 
-    def __init__(self, domain=(0.0, 1.0), n=400, *, topography=0.0, h0=1.0, hu0=0.0,
+    def __init__(self, domain=(0.0, 1.0), n=None, *, positions=None, resolution=None,
+                 topography=0.0, h0=1.0, hu0=0.0,
                  bc="wall", source=None, friction=None, rain=None, infiltration=None,
                  options=None, bc_base=None, **option_values):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         options = merge_options(options, option_values)
-        lattice = UniformLattice.build(domain, n, options.kernel, options.kappa, options.order)
+        if positions is None and resolution is None:
+            lattice = UniformLattice.build(domain, 400 if n is None else n, options.kernel,
+                                           options.kappa, options.order)
+        else:
+            if positions is not None and n is not None:
+                raise ValueError("give n= or positions=, not both (n follows from positions)")
+            lattice = IrregularParticles.build(domain, options.kernel, options.kappa,
+                                               options.order, positions=positions,
+                                               resolution=resolution,
+                                               n=400 if n is None else n)
         memory.check_fits(f"n={lattice.n}", lattice.n * memory.PARTICLE_BYTES, hint="n")
         scene = Scene.build(lattice, options, topography=topography, h0=h0, hu0=hu0, bc=bc,
                             source=source, friction=friction, rain=rain,
@@ -112,6 +128,7 @@ class Simulation:
         self.solver = build(self._fields, choices)
         fld = self._fields
         fld.count[None] = self.n
+        self.weights = self._write_particles()
         fld.coefficients.from_numpy(np.array(lattice.coefficients, dtype=np.float64))
         for name, value in lattice_constants(choices, lattice.coefficients, fld.real).items():
             getattr(fld, name)[None] = value
@@ -121,7 +138,7 @@ class Simulation:
         self._thresholds = scene.thresholds(fld.real)
         for name, value in self._thresholds.items():
             getattr(fld, name)[None] = value
-        fld.lam_floor[None] = scene.lam_floor(self._Z_user, self.z_datum)
+        fld.lam_floor[None] = self._lam_floor(self._Z_user)
         self._write_topography()
         if scene.sources.spec is not None:
             self.solver.source_fields.write(scene.sources.friction, scene.sources.rain,
@@ -135,8 +152,9 @@ class Simulation:
             # the grid of a callable: the first step's dt unless given (series.TimeSeries);
             # half of it for MUSCL–Hancock, which reads the boundary between its steps' ends
             bound = self.dt_bound()
+            spacing = float(self.weights.min()) if lattice.irregular else self.dx
             guess = (options.cfl * bound if math.isfinite(bound)
-                     else self.dx / math.sqrt(options.g * scene.h_scale) / self._bound_sum)
+                     else spacing / math.sqrt(options.g * scene.h_scale) / self._bound_sum)
             if self.choices.predicted:
                 guess *= 0.5
             given = [s.sample_dt for s in self._series.values() if s.is_callable and s.sample_dt]
@@ -180,6 +198,38 @@ class Simulation:
     def _switch(self, **changes):
         """Rebuild the solver with other specializations; the fields (and state) stay."""
         self.solver = build(self._fields, dataclasses.replace(self.choices, **changes))
+
+    def _write_particles(self) -> np.ndarray:
+        """Irregular particles: their positions, weights ``omega_i`` and step-bound scales
+        into the fields (ghosts mirrored, or periodic); returns the real particles' weights
+        (``dx`` each on the lattice)."""
+        lattice, fld = self.lattice, self._fields
+        if not lattice.irregular:
+            return np.full(self.n, self.dx)
+        periodic = self.bc[0].kind == PERIODIC
+        G, K = fld.G, lattice.reach
+        x_all = lattice.padded_x(G, periodic)
+        w_all = lattice.weights(G, periodic)
+        inv = 1.0 / w_all
+        scale = inv.copy()
+        for k in range(1, K + 1):      # the largest 1 / omega_j within the reach
+            scale[k:] = np.maximum(scale[k:], inv[:-k])
+            scale[:-k] = np.maximum(scale[:-k], inv[k:])
+        fld.x.from_numpy(fld.padded(x_all, np.float64))
+        fld.weight.from_numpy(fld.padded(w_all, self._np_real))
+        fld.speed_scale.from_numpy(fld.padded(scale, self._np_real))
+        self._speed_scale = float(scale.max())
+        return w_all[G:G + self.n].copy()
+
+    @property
+    def _volume_unit(self) -> float:
+        """What the kernels' booked depths are multiplied by on the host: ``dx`` on the
+        lattice; 1 on irregular particles, whose kernels book volumes."""
+        return 1.0 if self.lattice.irregular else self.dx
+
+    def _lam_floor(self, Z) -> float:
+        floor = self.scene.lam_floor(Z, self.scene.datum(Z))
+        return floor * self._speed_scale if self.lattice.irregular else floor
 
     def _write_topography(self):
         Z_all = self.scene.ghost_bed(self._Z_user, self.z_datum, self.choices.ghost_width)
@@ -238,7 +288,7 @@ class Simulation:
     @property
     def clipped_mass(self) -> float:
         """Mass added by clipping ``h < 0`` to 0 (``sum dx * (-h)``): 0 under the CFL bound."""
-        return float(self._fields.clipped_mass[None]) * self.dx
+        return float(self._fields.clipped_mass[None]) * self._volume_unit
 
     @property
     def wave_speed(self) -> float:
@@ -296,7 +346,7 @@ class Simulation:
         ``clipped_mass``)."""
         if self.solver.source_fields is None:
             return {"rain": 0.0, "infiltration": 0.0}
-        rain, infil = self.solver.source_fields.volumes(self.dx)
+        rain, infil = self.solver.source_fields.volumes(self._volume_unit)
         return {"rain": rain, "infiltration": infil}
 
     def set_state(self, h, hu, *, far_field=False):
@@ -362,7 +412,7 @@ class Simulation:
         h = current["h"] if h is None else h
         hu = current["hu"] if hu is None else hu
         self._Z_user, self.z_datum = Z, self.scene.datum(Z)
-        self._fields.lam_floor[None] = self.scene.lam_floor(Z, self.z_datum)
+        self._fields.lam_floor[None] = self._lam_floor(Z)
         changes = {}
         if self.choices.flat and not np.all(Z == Z[0]):
             changes["flat"] = False
@@ -383,11 +433,13 @@ class Simulation:
 
     def mass(self) -> float:
         """``sum_i omega_i h_i`` over the real particles."""
+        if self.lattice.irregular:
+            return float(math.fsum(self.weights * self._interior(self._fields.h)))
         return self.lattice.mass(self._interior(self._fields.h))
 
     def mass_balance(self) -> dict:
         """The mass balance since ``reset`` (``run.mass.balance``): residual to round-off."""
-        terms = mass_book.terms_of(lambda name: getattr(self._fields, name)[None], self.dx,
+        terms = mass_book.terms_of(lambda name: getattr(self._fields, name)[None], self._volume_unit,
                                    added=self._added, clipped=self.clipped_mass,
                                    volumes=self.source_volumes())
         return mass_book.balance(self.initial_mass, self.mass(), terms)

@@ -56,10 +56,11 @@ class Choices:
     fixed_step: bool                # ... a given dt
     source: object = None           # the pointwise source hook (a ti.func) or None
     sources: object = None          # sources.specs.SourceSpec (friction, rain, infiltration) or None
+    irregular: bool = False         # particles anywhere (discretization/particles.py), not the lattice
 
     @classmethod
     def of(cls, options, *, integrator, assembly, reach, bc, flat, wet, fixed_step,
-           source=None, sources=None) -> "Choices":
+           source=None, sources=None, irregular=False) -> "Choices":
         """The choices of ``options`` (``run.options.Options``) for a scene with these facts."""
         return cls(flux=options.flux, limiter=options.limiter,
                    bore_limiter=options.bore_limiter_for(integrator),
@@ -67,7 +68,8 @@ class Choices:
                    banks=options.banks, fraction_cap=options.fraction_cap, g=options.g,
                    assembly=assembly, reach=int(reach), bc=tuple(bc),
                    flat=flat, wet=wet, fixed_step=fixed_step, source=source,
-                   sources=sources if sources is not None and sources.active else None)
+                   sources=sources if sources is not None and sources.active else None,
+                   irregular=bool(irregular))
 
     @property
     def flux_impl(self):
@@ -139,7 +141,7 @@ def fields_shape(choices: Choices, n: int, dtype: str, table_rows: int = 0) -> d
     return dict(size=size, G=choices.ghost_width, real=REAL[dtype],
                 n_buffers=Stepper.buffers_needed(stages, in_place, choices.predicted),
                 n_chunks=n_chunks, halos=in_place and stages == 1 and n_chunks > 1,
-                table_rows=table_rows, reach=choices.reach)
+                table_rows=table_rows, reach=choices.reach, irregular=choices.irregular)
 
 
 class Solver:

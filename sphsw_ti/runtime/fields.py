@@ -108,18 +108,24 @@ class SceneFields:
     (``boundaries.series.SLOT``)."""
 
     def __init__(self, size: int, G: int, real, n_buffers: int, n_chunks: int, halos: bool,
-                 table_rows: int = 0, reach: int = 1):
+                 table_rows: int = 0, reach: int = 1, irregular: bool = False):
         self.size, self.G, self.real = size, G, real
         n = size
         self.n_buffers, self.n_chunks, self.has_halos = n_buffers, n_chunks, halos
         self.table_rows = table_rows
-        self.key = (size, G, real, n_buffers, n_chunks, halos, table_rows, reach)
+        self.key = (size, G, real, n_buffers, n_chunks, halos, table_rows, reach, irregular)
+        self.irregular = irregular
         fb = ti.FieldsBuilder()
         self.coefficients = ti.field(ti.f64)      # the lattice's pair coefficients c_1 .. c_K
         fb.dense(ti.i, reach).place(self.coefficients)
         self.h, self.hu, self.Z = ti.field(real), ti.field(real), ti.field(real)
         self.buffers = [(ti.field(real), ti.field(real)) for _ in range(n_buffers)]
         flat = [self.h, self.hu, self.Z] + [f for pair in self.buffers for f in pair]
+        if irregular:
+            # irregular particles (discretization/particles.py): positions, omega_i, and
+            # the largest 1 / omega_j within the reach (the step bound's per-particle scale)
+            self.x, self.weight, self.speed_scale = ti.field(ti.f64), ti.field(real), ti.field(real)
+            flat += [self.x, self.weight, self.speed_scale]
         for f in flat:   # one dense array each (structure of arrays, as the assembly reads them)
             fb.dense(ti.i, n + 2 * G).place(f, offset=(-G,))
         if halos:  # h, hu at b - G .. b + G of each chunk boundary b (assembly.window)
@@ -137,7 +143,7 @@ class SceneFields:
         self._tree = fb.finalize()
         self.solvers = {}          # solver key -> solver compiled on these fields
         item = 8 if real == ti.f64 else 4
-        self.bytes = ((3 + 2 * n_buffers) * (n + 2 * G)
+        self.bytes = ((3 + 2 * n_buffers + 3 * irregular) * (n + 2 * G)
                       + (2 * n_chunks * (2 * G + 1) if halos else 0)) * item + 64 * table_rows
 
     def side(self, name: str, side: str):

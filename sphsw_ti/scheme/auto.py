@@ -119,7 +119,7 @@ class AutoBalance(PairScheme):
                                Z=state.Z, c=ti.sqrt(self.real(self.g_value) * H))
 
     @ti.func
-    def slopes_of(self, st0, st1, st2):
+    def slopes_of(self, m, st0, st1, st2):
         """Order 2: the moving balance's slopes of ``(q, E, Z)`` and the rest balance's of
         ``(H, u, X)`` (each with its bore limiter). The latter are zero where the stencil
         straddles a bed jump (``|Z0 - 2 Z1 + Z2|`` above ``JUMP h1`` and above ``STEP_SHARPNESS``
@@ -134,11 +134,12 @@ class AutoBalance(PairScheme):
                 out.dry = ti.cast(1.0, self.real)          # MovingBalance.slopes_of's test
             else:
                 limit = ti.static(self.limiter)
-                out.Z = limit(st2.Z - st1.Z, st1.Z - st0.Z)
+                geo = self.spacings(m)
+                out.Z = self.slope(limit, st0.Z, st1.Z, st2.Z, geo)
                 curv = ti.abs(st0.Z - 2.0 * st1.Z + st2.Z)
                 if (curv <= self.real(JUMP) * st1.h or curv <= self.real(STEP_SHARPNESS)
                         * ti.max(ti.abs(st2.Z - st1.Z), ti.abs(st1.Z - st0.Z))):
-                    rs = self.rest.slopes_of(self._as_rest(st0), self._as_rest(st1),
+                    rs = self.rest.slopes_of(m, self._as_rest(st0), self._as_rest(st1),
                                              self._as_rest(st2))
                     out.H, out.u, out.X = rs.H, rs.u, rs.X
                 else:
@@ -149,7 +150,8 @@ class AutoBalance(PairScheme):
                     q0, E0 = self.moving.steady_variables(st0.h, st0.u, st0.Z)
                     q1, E1 = self.moving.steady_variables(st1.h, st1.u, st1.Z)
                     q2, E2 = self.moving.steady_variables(st2.h, st2.u, st2.Z)
-                    out.q_f, out.q_b, out.E_f, out.E_b = q2 - q1, q1 - q0, E2 - E1, E1 - E0
+                    out.q_f, out.q_b = self.differences(q0, q1, q2, geo)
+                    out.E_f, out.E_b = self.differences(E0, E1, E2, geo)
                     if ti.static(self.limits_bores):
                         if self.moving_bore(st0, st1, st2):
                             out.bore = 1.0
@@ -220,7 +222,7 @@ class AutoBalance(PairScheme):
 
     # ------------------------------------------------------------ one pair
     @ti.func
-    def _carried(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R):
+    def _carried(self, k: ti.template(), L, state_L, state_R, slopes_L, slopes_R):
         """``(carry, jump)``: whether the pair is carried along its steady state
         (``MovingBalance.steady_pair``) and whether its bed jumps. Both members deeper than
         ``FILM`` shore depths, neither slope stencil (nearly) dry, and either a bed jump (the
@@ -238,7 +240,7 @@ class AutoBalance(PairScheme):
             out = out and slopes_L.dry == 0.0 and slopes_R.dry == 0.0
         if out:
             Z_L, Z_R = state_L.Z, state_R.Z
-            half = ti.static(0.5 * k)
+            half = self.pair_half(k, L)
             gap = Z_R - Z_L
             flat = Z_L == Z_R
             if ti.static(self.order == 2):
@@ -332,7 +334,7 @@ class AutoBalance(PairScheme):
         return ht, ut, Ht, Zt
 
     @ti.func
-    def _hydrostatic(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R):
+    def _hydrostatic(self, k: ti.template(), L, state_L, state_R, slopes_L, slopes_R):
         """``(h*_L, h*_R, u*_L, u*_R, corr_L, corr_R)`` of the hydrostatic pair at order 2
         (Audusse et al. 2004): ``MovingBalance.hydrostatic`` of the members at the pair
         midpoint (``_midpoint``; their own values where a stencil is nearly dry), ``u* = u~``,
@@ -343,7 +345,7 @@ class AutoBalance(PairScheme):
         ht_R, ut_R, Ht_R, Zt_R = state_R.h, state_R.u, state_R.H, state_R.Z
         if ti.static(self.order == 2):
             if slopes_L.dry == 0.0 and slopes_R.dry == 0.0:
-                half = ti.static(0.5 * k)
+                half = self.pair_half(k, L)
                 ht_L, ut_L, Ht_L, Zt_L = self._midpoint(state_L, slopes_L, state_R, half)
                 ht_R, ut_R, Ht_R, Zt_R = self._midpoint(state_R, slopes_R, state_L, -half)
         hs_L, hs_R, corr_L, corr_R = self.moving.hydrostatic(ht_L, Ht_L, Zt_L, ht_R, Ht_R, Zt_R)
@@ -353,11 +355,11 @@ class AutoBalance(PairScheme):
         return hs_L, hs_R, ut_L, ut_R, corr_L, corr_R
 
     @ti.func
-    def _rest_pair(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R):
+    def _rest_pair(self, k: ti.template(), L, state_L, state_R, slopes_L, slopes_R):
         """``RestBalance.pair`` as ``(F^h, Phi_L, Phi_R, B_L, B_R, X)`` (the module docstring)."""
         g = self.real(self.g_value)
         H_L, H_R = state_L.H, state_R.H
-        p = self.rest.pair(k, self._as_rest(state_L), self._as_rest(state_R),
+        p = self.rest.pair(k, L, self._as_rest(state_L), self._as_rest(state_R),
                            self._rest_slopes(slopes_L), self._rest_slopes(slopes_R))
         P_L, P_R = p.momentum, p.momentum
         if state_L.X != 1.0 or state_R.X != 1.0:     # (both X = 1: the flat pair, bit for bit)
@@ -367,7 +369,7 @@ class AutoBalance(PairScheme):
                               B_R=p.Z + H_R * p.Xm1, X=p.Xm1 + 1.0)
 
     @ti.func
-    def pair(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R):
+    def pair(self, k: ti.template(), L, state_L, state_R, slopes_L, slopes_R):
         """The pair ``(L, L + k)``: carried along its steady state (``_carried``,
         ``MovingBalance.steady_pair``); else across a bed jump the critical state
         (``_critical``); else the rest pair (``_rest_pair``), or the hydrostatic pair at order 2
@@ -378,12 +380,12 @@ class AutoBalance(PairScheme):
         g = self.real(self.g_value)
         h_L, u_L, Z_L = state_L.h, state_L.u, state_L.Z
         h_R, u_R, Z_R = state_R.h, state_R.u, state_R.Z
-        carry, jump = self._carried(k, state_L, state_R, slopes_L, slopes_R)
+        carry, jump = self._carried(k, L, state_L, state_R, slopes_L, slopes_R)
         ms_L, ms_R = self.moving.Slopes.zero(), self.moving.Slopes.zero()
         if carry:                           # (only a carried pair reads the moving slopes)
             ms_L, ms_R = self._moving_slopes(slopes_L), self._moving_slopes(slopes_R)
         wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R, corr_L, corr_R = (
-            self.moving.steady_pair(k, self._as_moving(state_L), self._as_moving(state_R),
+            self.moving.steady_pair(k, L, self._as_moving(state_L), self._as_moving(state_R),
                                     ms_L, ms_R, carry))
         crit = 0
         if wb == 0 and jump == 1:
@@ -400,9 +402,9 @@ class AutoBalance(PairScheme):
                         > self.real(SHOCK_SPEED) * ti.abs(h_R - h_L) * ti.sqrt(0.5 * g * (h_L + h_R))):
                     rest = 0
                     hs_L, hs_R, us_L, us_R, corr_L, corr_R = self._hydrostatic(
-                        k, state_L, state_R, slopes_L, slopes_R)
+                        k, L, state_L, state_R, slopes_L, slopes_R)
         if rest == 1:
-            out = self._rest_pair(k, state_L, state_R, slopes_L, slopes_R)
+            out = self._rest_pair(k, L, state_L, state_R, slopes_L, slopes_R)
         else:
             F_h, left, right = self.moving.pair_flux(wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R,
                                                      qt_L, qt_R, corr_L, corr_R)

@@ -65,6 +65,9 @@ class PairScheme:
         self.limiter = choices.limiter_impl
         self.order = int(choices.order)
         self.flat, self.wet = bool(choices.flat), bool(choices.wet)
+        # particles anywhere (discretization/particles.py): slopes per unit length over the
+        # actual spacings, the pair midpoint at half the pair's distance, rates over omega_i
+        self.irregular = bool(choices.irregular)
         self.predicted = bool(choices.predicted) and self.order == 2     # MUSCL–Hancock
         # order 2: the limiter where three particles straddle a moving bore (moving_bore)
         self.bore_limiter = choices.bore_limiter_impl
@@ -76,6 +79,53 @@ class PairScheme:
         # a predicted update rejects an attempt whose depth falls below -negative_ratio *
         # shore_depth (= -64 eps h_scale); shallower negatives are round-off, clipped
         self.negative_ratio = 64.0 * eps / 1e-6
+
+    # ------------------------------------------------------------ the particles' geometry
+    @ti.func
+    def spacings(self, m):
+        """``(1 / (x_m - x_{m-1}), 1 / (x_{m+1} - x_m))`` on irregular particles: what turns
+        a particle's backward and forward differences into slopes per unit length (unused on
+        the lattice, whose slopes are per spacing)."""
+        out = ti.Vector([1.0, 1.0], dt=self.real)
+        if ti.static(self.irregular):
+            x0, x1, x2 = self.scene.x[m - 1], self.scene.x[m], self.scene.x[m + 1]
+            out = ti.Vector([1.0 / (x1 - x0), 1.0 / (x2 - x1)], dt=self.real)
+        return out
+
+    @ti.func
+    def differences(self, a0, a1, a2, geo):
+        """The forward and backward differences ``(a2 - a1, a1 - a0)`` of three consecutive
+        values, per unit length on irregular particles (``geo``: ``spacings``)."""
+        fwd = a2 - a1
+        bwd = a1 - a0
+        if ti.static(self.irregular):
+            fwd = fwd * geo[1]
+            bwd = bwd * geo[0]
+        return fwd, bwd
+
+    @ti.func
+    def slope(self, limit: ti.template(), a0, a1, a2, geo):
+        """The ``limit``-ed slope of three consecutive values (``differences``)."""
+        fwd, bwd = self.differences(a0, a1, a2, geo)
+        return limit(fwd, bwd)
+
+    @ti.func
+    def pair_half(self, k: ti.template(), L):
+        """How far a member's slope reaches to the pair midpoint: ``k / 2`` spacings on the
+        lattice, ``(x_{L+k} - x_L) / 2`` on irregular particles."""
+        out = ti.cast(0.5 * k, self.real)
+        if ti.static(self.irregular):
+            out = ti.cast(0.5 * (self.scene.x[L + k] - self.scene.x[L]), self.real)
+        return out
+
+    @ti.func
+    def speed_at(self, m, h, hu, Z):
+        """``wave_speed`` as the step bound reads it at particle ``m``: times the largest
+        ``1 / omega_j`` within the reach on irregular particles (``speed_scale``)."""
+        speed = self.wave_speed(h, hu, Z)
+        if ti.static(self.irregular):
+            speed = speed * self.scene.speed_scale[m]
+        return speed
 
     # ------------------------------------------------------------ one particle
     @ti.func
@@ -154,9 +204,14 @@ class PairScheme:
     # ------------------------------------------------------------ a particle's rates
     @ti.func
     def rates(self, i, state, sums):
-        """``(dh/dt, dhu/dt)`` at particle ``i`` from its pair sums (``balance_rates``), plus
+        """``(dh/dt, dhu/dt)`` at particle ``i`` from its pair sums (``balance_rates``; over
+        ``omega_i`` on irregular particles, whose ``c_k`` are per unit spacing), plus
         the pointwise ``source`` hook, a ``ti.func (i, h, u, H) -> (dh/dt, dhu/dt)``."""
         rate_h, rate_hu = self.balance_rates(state, sums)
+        if ti.static(self.irregular):            # A[f]_i = (1/omega_i) sum_k c_k (...)
+            w = self.scene.weight[i]
+            rate_h = rate_h / w
+            rate_hu = rate_hu / w
         if ti.static(self.has_source):
             extra_h, extra_hu = self.source(i, state.h, state.u, state.H)
             rate_h += extra_h

@@ -53,7 +53,7 @@ class MovingBalance(PairScheme):
                                c=ti.sqrt(self.real(self.g_value) * H))
 
     @ti.func
-    def slopes_of(self, st0, st1, st2):
+    def slopes_of(self, m, st0, st1, st2):
         """Order 2: limited slopes of ``q``, ``E`` and ``Z`` at the middle of three consecutive
         states (``bore_limiter`` for ``q`` and ``E`` where they straddle a moving bore); ``dry``
         = 1 and no slopes if one of them is (nearly) dry."""
@@ -69,9 +69,13 @@ class MovingBalance(PairScheme):
                 if ti.static(self.limits_bores):
                     if self.moving_bore(st0, st1, st2):
                         bore = 1
-                q, E = self.limited(q2 - q1, q1 - q0, E2 - E1, E1 - E0, bore)
+                geo = self.spacings(m)
+                dq_f, dq_b = self.differences(q0, q1, q2, geo)
+                dE_f, dE_b = self.differences(E0, E1, E2, geo)
+                q, E = self.limited(dq_f, dq_b, dE_f, dE_b, bore)
                 limit = ti.static(self.limiter)
-                out = self.Slopes.type(q=q, E=E, Z=limit(st2.Z - st1.Z, st1.Z - st0.Z), dry=0.0)
+                out = self.Slopes.type(q=q, E=E, Z=self.slope(limit, st0.Z, st1.Z, st2.Z, geo),
+                                       dry=0.0)
         return out
 
     @ti.func
@@ -255,7 +259,7 @@ class MovingBalance(PairScheme):
 
     # ------------------------------------------------------------ one pair
     @ti.func
-    def pair(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R):
+    def pair(self, k: ti.template(), L, state_L, state_R, slopes_L, slopes_R):
         """``(F^h, Phi_L, Phi_R)`` of the pair ``(L, L + k)``: the mass flux and the momentum
         contributions to its left and right members.
 
@@ -281,7 +285,7 @@ class MovingBalance(PairScheme):
             both_wet = (state_L.h > self.real(self.shore_depth)
                         and state_R.h > self.real(self.shore_depth))
         wb, hs_L, hs_R, us_L, us_R, ht_L, ht_R, qt_L, qt_R, corr_L, corr_R = self.steady_pair(
-            k, state_L, state_R, slopes_L, slopes_R, both_wet)
+            k, L, state_L, state_R, slopes_L, slopes_R, both_wet)
         if wb == 0:                                   # the hydrostatic reconstruction
             hs_L, hs_R, corr_L, corr_R = self.hydrostatic(state_L.h, state_L.H, state_L.Z,
                                                           state_R.h, state_R.H, state_R.Z)
@@ -290,7 +294,7 @@ class MovingBalance(PairScheme):
         return self.Pair.type(mass=F_h, left=left, right=right)
 
     @ti.func
-    def steady_pair(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R, carry):
+    def steady_pair(self, k: ti.template(), L, state_L, state_R, slopes_L, slopes_R, carry):
         """The pair reconstructed along its steady state where ``carry`` (``pair``'s first
         case) -> ``(wb, h*_L, h*_R, u*_L, u*_R, h~_L, h~_R, q~_L, q~_R, corr_L, corr_R)``:
         ``wb = 1`` where both members are in one regime and the steady state through the pair
@@ -314,7 +318,7 @@ class MovingBalance(PairScheme):
             elif q_L * q_L > gh3_L and q_R * q_R > gh3_R:
                 wb, sub = 1, 0                       # both supercritical: down to min Z
             if wb == 1:
-                half = ti.static(0.5 * k)
+                half = self.pair_half(k, L)
                 ht_L, qt_L, Zt_L, src_L = self._extrapolate(state_L, slopes_L, state_R, half, sub)
                 ht_R, qt_R, Zt_R, src_R = self._extrapolate(state_R, slopes_R, state_L, -half, sub)
                 hs_L, hs_R = ht_L, ht_R

@@ -70,26 +70,28 @@ class RestBalance(PairScheme):
                                c=ti.sqrt(self.real(self.g_value) * H))
 
     @ti.func
-    def slopes_of(self, st0, st1, st2):
+    def slopes_of(self, m, st0, st1, st2):
         """Order 2: limited slopes of ``(H, u, X)`` at the middle of three consecutive states
         (``bore_limiter`` for all three where they straddle a moving bore), ``dry`` = 1
         where the stencil holds a (nearly) dry particle. ``X`` takes the bore limiter with
         ``H``: a pair's bed is ``H (1 - X)`` at its reconstructed upwind state, and with MC's
         ``X`` beside minmod's ``H`` it left ``Z`` across a bore on a raised bed, a momentum
-        source that did not shrink with n (docs/fully_well_balanced.md §8, issue 22)."""
+        source that did not shrink with n (docs/fully_well_balanced.md §8, issue 22). ``m`` is
+        the middle particle (irregular particles: slopes per unit length, ``spacings``)."""
         out = self.Slopes.zero()
         if ti.static(self.order == 2):
             limit = ti.static(self.limiter)
-            out = self.Slopes.type(H=limit(st2.H - st1.H, st1.H - st0.H),
-                                   u=limit(st2.u - st1.u, st1.u - st0.u),
-                                   X=limit(st2.X - st1.X, st1.X - st0.X),
+            geo = self.spacings(m)
+            out = self.Slopes.type(H=self.slope(limit, st0.H, st1.H, st2.H, geo),
+                                   u=self.slope(limit, st0.u, st1.u, st2.u, geo),
+                                   X=self.slope(limit, st0.X, st1.X, st2.X, geo),
                                    dry=self.near_dry(st0.h, st1.h, st2.h))
             if ti.static(self.limits_bores):
                 bore = ti.static(self.bore_limiter)
                 if self.moving_bore(st0, st1, st2):
-                    out.H = bore(st2.H - st1.H, st1.H - st0.H)
-                    out.u = bore(st2.u - st1.u, st1.u - st0.u)
-                    out.X = bore(st2.X - st1.X, st1.X - st0.X)
+                    out.H = self.slope(bore, st0.H, st1.H, st2.H, geo)
+                    out.u = self.slope(bore, st0.u, st1.u, st2.u, geo)
+                    out.X = self.slope(bore, st0.X, st1.X, st2.X, geo)
         return out
 
     @ti.func
@@ -122,7 +124,7 @@ class RestBalance(PairScheme):
 
     # ------------------------------------------------------------ one pair
     @ti.func
-    def pair(self, k: ti.template(), state_L, state_R, slopes_L, slopes_R):
+    def pair(self, k: ti.template(), L, state_L, state_R, slopes_L, slopes_R):
         """The upwind values of the pair ``(L, L + k)``.
 
         Order 2 (scheme_notes §3): ``H``, ``u`` and ``X`` are extrapolated from both members to
@@ -153,7 +155,7 @@ class RestBalance(PairScheme):
             if ti.static(not self.wet):
                 smooth = smooth and slopes_L.dry == 0.0 and slopes_R.dry == 0.0
             if smooth:
-                half = self.real(0.5 * k)       # q_L + (k/2) s_L and q_R - (k/2) s_R
+                half = self.pair_half(k, L)     # q_L + (k/2) s_L and q_R - (k/2) s_R
                 if ti.static(self.predicted and k == 1):
                     # MUSCL–Hancock: the predicted state plus half its slope, not clipped to
                     # the pair's predicted interval; H >= 0 is the one guard kept

@@ -163,6 +163,9 @@ class SourceTerms:
         particle ``i``; returns the new pair (see the module docstring) and books the volumes
         rained and infiltrated in the stage sums."""
         h, hu, rained, removed = self.local(i, dt, h, hu)
+        if ti.static(self.scene.irregular):     # volumes: omega_i times the depth
+            rained = rained * self.scene.weight[i]
+            removed = removed * self.scene.weight[i]
         if ti.static(self.spec.rain):
             ti.atomic_add(self.f.sums[0], ti.cast(rained, ti.f64))
         if ti.static(self.spec.infiltration):

@@ -97,7 +97,7 @@ class Stepper:
             fld.h[i] = src_h[i]
             fld.hu[i] = src_hu[i]
             if ti.static(not self.fixed_step):
-                ti.atomic_max(fld.lam[None], self.scheme.wave_speed(src_h[i], src_hu[i], fld.Z[i]))
+                ti.atomic_max(fld.lam[None], self.scheme.speed_at(i, src_h[i], src_hu[i], fld.Z[i]))
 
     @ti.func
     def _restore(self, dst_h: ti.template(), dst_hu: ti.template()):
@@ -197,7 +197,7 @@ class Stepper:
         fld.dt_retry[None] = 0.0
         fld.retries[None] = 0
         for i in range(self.count):
-            ti.atomic_max(fld.lam[None], self.scheme.wave_speed(fld.h[i], fld.hu[i], fld.Z[i]))
+            ti.atomic_max(fld.lam[None], self.scheme.speed_at(i, fld.h[i], fld.hu[i], fld.Z[i]))
 
     @ti.kernel
     def save_state(self, h: ti.types.ndarray(), hu: ti.types.ndarray()):

@@ -55,6 +55,15 @@ class StageUpdate:
         return out
 
     @ti.func
+    def _volume(self, i, depth):
+        """A depth at particle ``i`` as what the mass balance books: times ``omega_i`` on
+        irregular particles (times ``dx`` later, on the host, on the lattice)."""
+        out = depth
+        if ti.static(self.fields.irregular):
+            out = depth * self.fields.weight[i]
+        return out
+
+    @ti.func
     def apply(self, src_h: ti.template(), src_hu: ti.template(), dst_h: ti.template(),
               dst_hu: ti.template(), a: ti.template(), track: ti.template(), i, rate_h, rate_hu):
         """Writes particle ``i`` of ``dst``; returns its new depth and wave speed (0 unless
@@ -78,14 +87,14 @@ class StageUpdate:
                         and fld.rejected[None] != 0):
                     fld.rejected[None] = 1
                 elif h_new < 0.0:
-                    ti.atomic_add(fld.clipped_stage[None], -h_new)
+                    ti.atomic_add(fld.clipped_stage[None], self._volume(i, -h_new))
             elif h_new < 0.0:
-                ti.atomic_add(fld.clipped_stage[None], -h_new)
+                ti.atomic_add(fld.clipped_stage[None], self._volume(i, -h_new))
             h_new = ti.cast(0.0, self.real)
             hu_new = ti.cast(0.0, self.real)
         dst_h[i] = h_new
         dst_hu[i] = hu_new
         speed = ti.cast(0.0, self.real)
         if ti.static(track):
-            speed = self.scheme.wave_speed(h_new, hu_new, fld.Z[i])
+            speed = self.scheme.speed_at(i, h_new, hu_new, fld.Z[i])
         return h_new, speed
