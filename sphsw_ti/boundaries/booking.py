@@ -43,7 +43,8 @@ class Booking:
         rate_r = 0.0
         for k in ti.static(range(1, self.K + 1)):
             c = self.fields.coefficients[k - 1]
-            for j in ti.static(range(k)):
+            ti.loop_config(serialize=True)      # one pair inlined per k, not k of them
+            for j in range(k):
                 if ti.static(self.open["left"]):
                     rate_l += c * ti.cast(self.pairs.pair(hb, hub, -k + j, k, f).mass, ti.f64)
                 if ti.static(self.open["right"]):

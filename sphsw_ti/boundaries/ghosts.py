@@ -393,7 +393,8 @@ class Ghosts:
         """An open end's continued ghosts moved onto the steady state the end lies on, where it
         lies on one (``scheme.steady_ghost``)."""
         edge = 0 if ti.static(side < 0) else n - 1
-        for m in ti.static(range(self.G)):
+        ti.loop_config(serialize=True)      # one steady solve inlined, not G of them
+        for m in range(self.G):
             ghost = -1 - m if ti.static(side < 0) else n + m
             h_g, hu_g, ok = self.scheme.steady_ghost(hb, hub, self.fields.Z, edge, -side, h_o,
                                                      hu_o, ghost)
