@@ -6,6 +6,7 @@ order on graded particles, and is the lattice's scheme where the particles are t
 Random sets: uniformly jittered lattices (+-40 % of the spacing) and sets whose neighbouring
 spacings differ by up to 3x; random rough beds that emerge in places.
 """
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -146,3 +147,160 @@ def test_irregular_rates_match_the_numpy_oracle(order, integrator, bc, kappa):
         assert abs(sim.dt - dt) <= 1e-13 * dt
         assert np.max(np.abs(st["h"] - ref.h)) <= 1e-13 * h.max()
         assert np.max(np.abs(st["hu"] - ref.hu)) <= 1e-13 * np.abs(hu).max()
+
+
+# ------------------------------------------------------------------ heavy: every option
+# each row compiles a solver: every balance, order, integrator, boundary kind, kappa and both
+# kinds of random set appear at least once
+MATRIX = [
+    dict(balance="rest", order=1, integrator="euler", bc="wall", kappa=3.0, make="jittered"),
+    dict(balance="rest", order=2, integrator="ssprk2", bc="periodic", kappa=2.0, make="ratio"),
+    dict(balance="rest", order=2, integrator="hancock", bc="transmissive", kappa=2.0, make="jittered"),
+    dict(balance="auto", order=2, integrator="ssprk2", bc="wall", kappa=2.0, make="ratio"),
+    dict(balance="auto", order=2, integrator="hancock", bc="periodic", kappa=2.0, make="jittered"),
+    dict(balance="auto", order=1, integrator="ssprk2", bc="transmissive", kappa=4.5, make="ratio"),
+    dict(balance="moving", order=1, integrator="euler", bc="periodic", kappa=2.0, make="ratio"),
+    dict(balance="moving", order=2, integrator="ssprk2", bc="transmissive", kappa=3.0, make="jittered"),
+    dict(balance="moving", order=2, integrator="hancock", bc="wall", kappa=2.0, make="ratio"),
+    dict(balance="rest", order=2, integrator="ssprk3", bc="wall", kappa=3.0, make="ratio",
+         banks=False, flux="rusanov", limiter="minmod"),
+    dict(balance="auto", order=2, integrator="ssprk2", bc="wall", kappa=2.0, make="jittered",
+         friction={"manning": 0.03}),
+]
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("row", MATRIX, ids=lambda r: "-".join(str(v) for v in r.values()))
+def test_lake_at_rest_on_random_particles_every_option(row):
+    """10^4 steps of a lake at rest with emerged parts over a random rough bed on a random
+    set: ``|H - H0|``, ``|hu| <= 1e-13 H`` and the mass to 1e-14."""
+    opts = dict(row)
+    make = {"jittered": jittered, "ratio": ratio_set}[opts.pop("make")]
+    friction = opts.pop("friction", None)
+    rng = np.random.default_rng(100 + MATRIX.index(row))
+    x = make(rng, 64)
+    Z, h, H0 = rough_lake(rng, x)
+    if opts["bc"] == "transmissive":      # open ends over water: the lake must reach them
+        Z[:3] = Z[-3:] = H0 - 0.5
+        h = np.maximum(H0 - Z, 0.0)
+    sim = sphsw_ti.Simulation(DOMAIN, positions=x, topography=Z, h0=h, friction=friction,
+                              specialize=(), **opts)
+    sim.run(1e9, max_steps=10_000)
+    assert sim.steps == 10_000
+    assert_at_rest(sim, H0)
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("bc", ["wall", ("transmissive", {"discharge": 0.3})])
+def test_mass_to_round_off_on_random_particles(bc):
+    """A wet/dry dam break over a rough bed on a ratio-3 set: the mass balance closes to
+    1e-14 of the water (open ends booked in the kernels), the depth stays >= 0."""
+    rng = np.random.default_rng(5)
+    x = ratio_set(rng, 200)
+    Z = 0.3 * np.sin(1.3 * x) + 0.05 * rng.uniform(-1, 1, x.size) + 0.6 * (x > 7)
+    h = np.maximum(np.where(x < 4, 1.2, 0.3) - Z, 0.0)
+    for integrator in ("ssprk2", "hancock"):
+        sim = sphsw_ti.Simulation(DOMAIN, positions=x, topography=Z, h0=h, bc=bc,
+                                  integrator=integrator)
+        for _ in range(4):
+            sim.run(sim.t + 1.0)
+            assert sim.mass_balance()["relative"] <= 1e-14
+            assert sim.state()["h"].min() >= 0.0
+        assert sim.steps > 500
+
+
+def smooth_wave_errors(ns, make_kwargs, integrator="ssprk2"):
+    """L1(h) at t = 0.15 of a smooth periodic wave over a cosine bed on [0, 1] against the
+    lattice at n = 12800 (self-convergence)."""
+    Z = lambda x: 0.1 * np.cos(2 * np.pi * x)                      # noqa: E731
+    h0 = lambda x: 1.0 + 0.1 * np.sin(2 * np.pi * x) - Z(x)        # noqa: E731
+    common = dict(topography=Z, h0=h0, hu0=0.2, bc="periodic", order=2, integrator=integrator)
+    ref = sphsw_ti.Simulation((0.0, 1.0), 12800, **common).run(0.15).state()
+    errors = []
+    for n in ns:
+        sim = sphsw_ti.Simulation((0.0, 1.0), **make_kwargs(n), **common).run(0.15)
+        st = sim.state()
+        href = np.interp(st["x"], ref["x"], ref["h"], period=1.0)
+        errors.append(float(np.sum(sim.weights * np.abs(st["h"] - href))))
+    return np.array(errors)
+
+
+@pytest.mark.heavy
+def test_second_order_on_graded_particles():
+    """Spacing ratio 4 across the domain (resolution 1 .. 4, smooth and periodic): order >= 1.8
+    from n = 100 to 800 (measured 1.99, 1.99, 2.01; SSP-RK2) and on a +-40 % jittered lattice
+    (measured 2.05, 1.95, 2.04: a finding, the random set keeps second order here)."""
+    graded = smooth_wave_errors((100, 200, 400, 800), lambda n: dict(
+        n=n, resolution=lambda x: 2.5 + 1.5 * np.cos(2 * np.pi * x)))
+    assert np.all(np.log2(graded[:-1] / graded[1:]) >= 1.8), graded
+    rng = np.random.default_rng(3)
+    jitter = smooth_wave_errors((100, 200, 400, 800), lambda n: dict(
+        positions=(np.arange(n) + 0.5 + rng.uniform(-0.4, 0.4, n)) / n))
+    orders = np.log2(jitter[:-1] / jitter[1:])
+    assert np.all(orders >= 1.8), (jitter, orders)
+
+
+@pytest.mark.heavy
+def test_stoker_on_graded_particles_within_1_2_of_the_lattice():
+    """Stoker's dam break on particles graded 1 .. 4 (finest at the dam) at the same count:
+    L1(h) at t = 3 within 1.2x the lattice's (measured 0.87x at n = 400, 0.89x at 800)."""
+    from sphsw_ti import cases
+    from sphsw_ti.io import runner
+    case = cases.load(cases.find("stoker"))
+    for n in (400, 800):
+        lattice = runner.run_case(case, n=n)["errors"][-1]["L1"]
+        graded = runner.run_case(dataclasses.replace(
+            case, particles={"resolution": [[0.0, 1.0], [25.0, 4.0], [50.0, 1.0]]}),
+            n=n)["errors"][-1]["L1"]
+        assert graded <= 1.2 * lattice, (n, graded, lattice)
+
+
+STOKER_TEXT = """description = "Stoker on particles"
+problem = "dam_break"
+t_end = 0.5
+[parameters]
+h_left = 2.0
+h_right = 1.0
+x_dam = 25.0
+"""
+
+
+@pytest.mark.parametrize("table, count", [
+    ("positions = [1.0, 7.0, 12.0, 20.0, 24.0, 26.0, 31.0, 40.0, 44.0, 49.0]", 10),
+    ("file = \"x.csv\"", 40),
+    ("resolution = [[0.0, 1.0], [25.0, 4.0], [50.0, 1.0]]\n", 60),
+])
+def test_a_case_file_places_its_particles(tmp_path, table, count):
+    """``[particles]`` in a case file: positions inline or from a CSV next to it (n follows),
+    or a resolution table with n; the run's positions are those, its L1 weighted."""
+    from sphsw_ti.io import cases, runner
+    np.savetxt(tmp_path / "x.csv", np.sort(np.random.default_rng(1).uniform(0.5, 49.5, 40)))
+    text = (STOKER_TEXT.replace("[parameters]", "n = 60\n[parameters]") if "resolution" in table
+            else STOKER_TEXT) + "[particles]\n" + table
+    (tmp_path / "c.toml").write_text(text)
+    case = cases.load(tmp_path / "c.toml")
+    assert case.n == count
+    sim = case.simulation()
+    x = sim.state()["x"]
+    assert x.size == count and np.all(np.diff(x) > 0)
+    if "resolution" in table:     # four times as dense at the dam as at the ends
+        gaps = np.diff(x)
+        assert gaps[len(gaps) // 2] < 0.4 * gaps[0]
+    result = runner.run_case(case)
+    assert np.isfinite(result["errors"][-1]["L1"])
+
+
+@pytest.mark.parametrize("table, words", [
+    ("positions = [1.0, 3.0, 2.0]", "increasing"),
+    ("positions = [\"a\"]", "list of numbers"),
+    ("file = \"missing.csv\"", "cannot read"),
+    ("resolution = [[0.0]]", "resolution must be a table"),
+    ("spacing = 2", "must hold one of"),
+])
+def test_a_bad_particles_table_is_named(tmp_path, table, words):
+    from sphsw_ti.io import cases
+    text = STOKER_TEXT if "positions" in table or "file" in table else STOKER_TEXT.replace(
+        "[parameters]", "n = 60\n[parameters]")
+    (tmp_path / "c.toml").write_text(text + "[particles]\n" + table)
+    with pytest.raises(cases.CaseError, match=words):
+        cases.load(tmp_path / "c.toml")

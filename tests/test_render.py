@@ -1,4 +1,5 @@
 """The renderer, GGUI (offscreen on lavapipe) and the matplotlib fallback: pixels of real frames."""
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -49,10 +50,29 @@ def test_nothing_allocated_until_drawn(thacker, ggui):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_water_colour_exactly_over_wet_particles(renderers, thacker, backend):
-    r = renderers[backend]
+    check_water_over_wet(renderers[backend], thacker)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_irregular_particles_are_drawn_at_their_positions(ggui, backend):
+    """Thacker's bowl on particles four times as dense at the left end as at the right: the
+    water still fills exactly the columns of the wet particles."""
+    case = cases.load(cases.find("thacker"))
+    a, b = case.domain
+    sim = dataclasses.replace(case, particles={"resolution": [[a, 4.0], [b, 1.0]]}).simulation(400)
+    assert sim.lattice.irregular
+    sim.run(0.5)
+    r = render.Renderer(sim, backend=backend, particles=False)
+    try:
+        check_water_over_wet(r, sim)
+    finally:
+        r.close()
+
+
+def check_water_over_wet(r, sim):
     img = r.image()
     assert img.shape == (r.res[1], r.res[0], 3)
-    col, row_z, row_h, h = pixel_columns(r, thacker)
+    col, row_z, row_h, h = pixel_columns(r, sim)
     water = is_colour(img, render.WATER)
     wet = h > 0
     assert wet.sum() > 50 and (~wet).sum() >= 30

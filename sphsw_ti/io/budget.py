@@ -30,6 +30,7 @@ SNAPSHOT_BYTES = 48              # per particle and further output time (45 meas
 MEMBER_SNAPSHOT_BYTES = 32      # per particle, member and output time: h, hu and their copies
 MEMBER_ROW_BYTES = 4096         # its table row, case and design point
 MAX_GAUGE_SAMPLES = 1_000_000    # records x gauges of one run
+MAX_POSITIONS = 10_000_000       # particle positions a case's [particles] file may hold
 GAUGE_RECORD_BYTES = 432         # a record's tuple and its three arrays, plus 8 a gauge each
 
 

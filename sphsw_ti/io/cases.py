@@ -13,6 +13,11 @@
     flux = "hll"
     [topography]                         # optional: a measured bed (and initial h or H, hu)
     file = "bed.csv"                     # CSV x,Z[,h|H][,hu] or .npz, next to the case file
+    [particles]                          # optional: particles anywhere (default the lattice)
+    file = "x.csv"                       # their positions (one per line), next to the case
+                                         # file; or positions = [...]; n follows from them;
+                                         # or resolution = [[x, r], ...]: n particles, spacing
+                                         # proportional to 1 / r (r piecewise linear)
     [gauges]                             # optional: t, h, hu, H at these positions
     x = [100.0, 900.0]
     every = 60.0                         # seconds (the run lands on them), or every_steps = k;
@@ -45,6 +50,7 @@ import numpy as np
 
 from ..boundaries.specs import parse_bc_series
 from ..discretization.lattice import UniformLattice
+from ..discretization.particles import IrregularParticles
 from ..run.options import Options
 from ..run.scene import check_bc_magnitudes
 from ..run.simulation import Simulation
@@ -54,8 +60,10 @@ from . import budget, problems
 from . import profiles as measured
 
 TOP_KEYS = {"description", "problem", "domain", "n", "t_end", "output_times", "bc",
-            "parameters", "solver", "friction", "rain", "infiltration", "topography", "gauges"}
+            "parameters", "solver", "friction", "rain", "infiltration", "topography", "gauges",
+            "particles"}
 GAUGE_KEYS = {"x", "every", "every_steps"}
+PARTICLE_KEYS = ("file", "positions", "resolution")
 REQUIRED = ("description", "problem", "n")
 DATA_PACKAGE = "sphsw_ti.case_files"
 CASES_DIR = Path(__file__).resolve().parents[2] / "cases"   # a source checkout's folder
@@ -97,6 +105,7 @@ class Case:
     data: dict = None         # the case file's tables as read (what a results file records)
     digest: str = None        # sha256 of the case file's text
     files: dict = None        # {role: {"path", "sha256"}} of every data file it reads
+    particles: dict = None    # [particles]: {"positions": array} or {"resolution": table}
     allow_code: bool = False  # whether problem = "module:function" may be imported
     force: bool = False       # past budget.MAX_MEMORY (up to the memory available)
 
@@ -140,15 +149,26 @@ class Case:
     def check_lattice(self, n=None):
         """The lattice ``domain``/``n`` must give a usable spacing; ``CaseError`` names ``domain``."""
         check_lattice(self.source or self.name, self.domain, self.n if n is None else n,
-                      self.options)
+                      self.options, self.particles)
 
     def simulation(self, n=None):
         """The ``Simulation`` this case describes, optionally at another ``n`` (its memory
-        checked first: ``budget.check_run_memory``)."""
+        checked first: ``budget.check_run_memory``); a case with ``[particles]`` positions
+        has its own ``n``."""
+        if n is not None and self.particles and "positions" in self.particles and n != self.n:
+            raise CaseError(f"{self.source or self.name}: its [particles] fix n = {self.n}; "
+                            f"got n={n}")
         self.check_lattice(n)
         self.check_memory(n)
-        return Simulation(self.domain, self.n if n is None else n, options=self.options,
-                          bc_base=self.base, **self.scene())
+        where = {}
+        if self.particles and "positions" in self.particles:
+            where = {"positions": self.particles["positions"]}
+        elif self.particles:
+            where = {"resolution": self.particles["resolution"], "n": self.n if n is None else n}
+        else:
+            where = {"n": self.n if n is None else n}
+        return Simulation(self.domain, options=self.options, bc_base=self.base, **where,
+                          **self.scene())
 
     def scene(self) -> dict:
         """The scene's ``Simulation`` keywords: ``topography``, ``h0``, ``hu0`` (the problem's,
@@ -177,10 +197,11 @@ def _number(path, key, value, kind=float):
     return kind(value)
 
 
-def check_lattice(path, domain, n, options) -> UniformLattice:
+def check_lattice(path, domain, n, options, particles=None) -> UniformLattice:
     """The case's lattice: ``b - a`` finite, ``dx = (b - a)/n`` a normal float for which the
     kernel's pair coefficients (``1/(kappa dx)^2``) stay finite, ``n`` within the lattice's
-    bounds (``UniformLattice.build``); else ``CaseError`` naming ``domain`` or ``n``."""
+    bounds (``UniformLattice.build``); else ``CaseError`` naming ``domain`` or ``n``. With
+    ``particles`` (``Case.particles``) the irregular set (``IrregularParticles.build``)."""
     a, b = domain
     if not (math.isfinite(a) and math.isfinite(b) and b > a):
         raise CaseError(f"{path}: domain must be finite [a, b] with b > a, got [{a!r}, {b!r}]")
@@ -193,9 +214,13 @@ def check_lattice(path, domain, n, options) -> UniformLattice:
                         f"dx={dx:.3g}; b-a must be finite and dx a normal float "
                         f"(>= {sys.float_info.min:.3g})")
     try:
+        if particles:
+            return IrregularParticles.build(domain, options.kernel, options.kappa, options.order,
+                                            positions=particles.get("positions"),
+                                            resolution=particles.get("resolution"), n=n)
         return UniformLattice.build(domain, n, options.kernel, options.kappa, options.order)
     except ValueError as exc:
-        raise CaseError(f"{path}: {exc}") from None
+        raise CaseError(f"{path}: [particles] {exc}" if particles else f"{path}: {exc}") from None
 
 
 def _times(path, key, values, what="finite numbers >= 0"):
@@ -274,8 +299,10 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
         raise CaseError(f"{path}: unknown key {unknown[0]!r}; allowed: {sorted(TOP_KEYS)}")
+    fixed = isinstance(data.get("particles"), dict) and bool(
+        {"file", "positions"} & set(data["particles"]))
     for key in REQUIRED:
-        if key not in data:
+        if key not in data and not (key == "n" and fixed):
             raise CaseError(f"{path}: missing key {key!r}")
     solver = data.get("solver", {})
     parameters = data.get("parameters", {})
@@ -320,9 +347,20 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
     if times[0] < 0 or times[-1] > t_end:
         raise CaseError(f"{path}: output_times must lie in [0, t_end={t_end:g}], got "
                         f"{times[0] if times[0] < 0 else times[-1]!r}")
-    n = _number(path, "n", data["n"], int)
+    if base is None:
+        base = path.parent if hasattr(path, "parent") else bundled_root()
+    base = Path(base) if isinstance(base, str) else base
+    files = {}
+    particles = _particles(path, data.get("particles"), base, files)
+    if particles and "positions" in particles:
+        n = int(particles["positions"].size)
+        if "n" in data and _number(path, "n", data["n"], int) != n:
+            raise CaseError(f"{path}: n = {data['n']!r} but [particles] hold {n} positions "
+                            f"(leave n out: it follows from them)")
+    else:
+        n = _number(path, "n", data["n"], int)
     try:
-        lattice = check_lattice(path, domain, n, options)     # its positions are not built yet
+        lattice = check_lattice(path, domain, n, options, particles)
     except CaseError as exc:
         if "domain" in data or "domain" not in str(exc):
             raise
@@ -334,15 +372,11 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
     except ValueError as exc:
         raise CaseError(f"{path}: {exc}") from None
     bc = data["bc"] if "bc" in data else (setup.bc if setup.bc is not None else "wall")
-    if base is None:
-        base = path.parent if hasattr(path, "parent") else bundled_root()
-    base = Path(base) if isinstance(base, str) else base
     try:
         check_bc_magnitudes(*parse_bc_series(bc, base=str(base)),
                             magnitude_limit(options.g, options.dtype))
     except ValueError as exc:
         raise CaseError(f"{path}: {exc}") from None
-    files = {}
     for side, spec in zip(("left", "right"), bc if isinstance(bc, (list, tuple)) else (bc, bc)):
         for key, value in (spec.items() if isinstance(spec, dict) else ()):
             if isinstance(value, str):
@@ -402,7 +436,8 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
                 parameters=parameters, options=options, source=path, profile=profile,
                 gauges=gauges, base=str(base), friction=data.get("friction"),
                 rain=data.get("rain"), infiltration=data.get("infiltration"), data=data,
-                digest=digest, files=files, allow_code=allow_code, force=force)
+                digest=digest, files=files, particles=particles, allow_code=allow_code,
+                force=force)
     _check_sources(path, case, setup, lattice.x)
     if profile is not None:
         a, b = domain
@@ -415,6 +450,45 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
     except ValueError as exc:
         raise CaseError(f"{path}: {exc}") from None
     return case
+
+
+def _particles(path, table, base, files):
+    """The ``[particles]`` table: ``{"positions": array}`` (from ``file`` or ``positions``) or
+    ``{"resolution": [[x, r], ...]}``; None without one. ``CaseError`` names the bad key."""
+    if table is None:
+        return None
+    if not isinstance(table, dict) or len(table) != 1 or next(iter(table)) not in PARTICLE_KEYS:
+        raise CaseError(f"{path}: [particles] must hold one of {', '.join(PARTICLE_KEYS)}, "
+                        f"got {table!r:.100}")
+    key, value = next(iter(table.items()))
+    if key == "file":
+        if not isinstance(value, str):
+            raise CaseError(f"{path}: [particles] file must be a file name, got {value!r}")
+        target = base / value
+        try:
+            files["particles"] = {"path": value, "sha256": file_digest(target)}
+            with (open(target) if isinstance(target, os.PathLike) else target.open()) as fh:
+                x = np.loadtxt(fh, delimiter=",", ndmin=1, dtype=np.float64,
+                               max_rows=budget.MAX_POSITIONS + 1)
+        except (OSError, ValueError) as exc:
+            raise CaseError(f"{path}: [particles] file {value!r}: cannot read ({exc})") from None
+        if x.ndim != 1:
+            raise CaseError(f"{path}: [particles] file {value!r} must hold one position a line")
+        if x.size > budget.MAX_POSITIONS:
+            raise CaseError(f"{path}: [particles] file {value!r} holds more than "
+                            f"{budget.MAX_POSITIONS} positions")
+        return {"positions": x}
+    if key == "positions":
+        if not isinstance(value, list) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise CaseError(f"{path}: [particles] positions must be a list of numbers")
+        return {"positions": np.array(value, dtype=np.float64)}
+    if not (isinstance(value, list) and value and all(
+            isinstance(row, list) and len(row) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+            for row in value)):
+        raise CaseError(f"{path}: [particles] resolution must be a table [[x, r], ...]")
+    return {"resolution": [[float(a), float(b)] for a, b in value]}
 
 
 def _check_sources(path, case, setup, x):

@@ -53,13 +53,18 @@ def check_gauges(case: Case, t_final: float, steps=None):
                             count, where=where, key="every_steps")
 
 
-def error_norms(h, h_exact):
-    """``L1 = mean |h - h_exact|`` (the integral over the domain divided by its length) and
+def error_norms(h, h_exact, weights=None):
+    """``L1 = mean |h - h_exact|`` (the integral over the domain divided by its length; with
+    ``weights``, irregular particles' ``omega_i``: ``sum omega_i |e_i| / sum omega_i``) and
     ``Linf = max |h - h_exact|``."""
     e = np.abs(np.asarray(h) - np.asarray(h_exact))
-    e = e[np.isfinite(np.asarray(h_exact, dtype=float))]  # NaN: where an exact solution does not apply
+    finite = np.isfinite(np.asarray(h_exact, dtype=float))  # NaN: where an exact solution does not apply
+    e = e[finite]
     if e.size == 0:
         return {"L1": math.nan, "Linf": math.nan}
+    if weights is not None:
+        w = np.asarray(weights, dtype=np.float64)[finite]
+        return {"L1": float(np.sum(w * e) / np.sum(w)), "Linf": float(e.max())}
     return {"L1": float(e.mean()), "Linf": float(e.max())}
 
 
@@ -336,7 +341,8 @@ def run_case(case: Case, *, n=None, t_end=None, on_output=None, frames=None, on_
         snapshots.append(st)
         if exact_applies:
             h_ex = exact_depth(setup.exact, st["x"], st["t"])
-            errors.append({"t": st["t"], **error_norms(st["h"], h_ex)})
+            errors.append({"t": st["t"], **error_norms(
+                st["h"], h_ex, sim.weights if sim.lattice.irregular else None)})
         if on_output is not None:
             on_output(sim, st)
     if progress is not None:

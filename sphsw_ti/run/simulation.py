@@ -47,8 +47,9 @@ class FieldView:
     """The scene's Taichi fields for a renderer to read (never to write: ``set_state``).
 
     ``h``, ``hu``, ``Z`` (internal datum: add ``z_datum`` for the user's) hold the particles
-    ``-ghosts .. n + ghosts - 1``; particle ``i`` sits at ``x0 + (i + 1/2) dx``. ``owner`` keeps
-    the simulation (and so its fields) alive while the view is held."""
+    ``-ghosts .. n + ghosts - 1``; particle ``i`` sits at ``x0 + (i + 1/2) dx`` on the lattice,
+    at ``x[i]`` on irregular particles (``x`` None on the lattice; ``dx`` is then the mean
+    spacing). ``owner`` keeps the simulation (and so its fields) alive while the view is held."""
     h: object
     hu: object
     Z: object
@@ -58,6 +59,7 @@ class FieldView:
     dx: float
     z_datum: float
     owner: object
+    x: object = None
 
 
 class Simulation:
@@ -249,7 +251,7 @@ class Simulation:
         """The Taichi fields, for renderers (read only; write through ``set_state``)."""
         fld = self._fields
         return FieldView(fld.h, fld.hu, fld.Z, self.n, fld.G, self.domain[0], self.dx,
-                         self.z_datum, self)
+                         self.z_datum, self, fld.x if self.lattice.irregular else None)
 
     @property
     def choices(self):

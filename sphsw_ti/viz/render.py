@@ -43,7 +43,8 @@ FAR = -10.0   # canvas coordinate of hidden vertices (outside [0, 1])
 class Scene:
     """What a panel draws: depth ``h`` and ground ``Z`` fields (Taichi, real particles at
     ``0..n-1`` after ``ghosts`` entries; None: as many before as after) on the lattice
-    ``x_i = x0 + (i + 1/2) dx``; ``z_datum`` is added to ``Z`` for the user's axis values."""
+    ``x_i = x0 + (i + 1/2) dx``, or at the positions ``x`` (a field like ``h``: irregular
+    particles); ``z_datum`` is added to ``Z`` for the user's axis values."""
     h: object
     Z: object
     n: int
@@ -53,6 +54,19 @@ class Scene:
     name: str = ""
     owner: object = None      # what keeps the fields alive (a Simulation), if anything
     ghosts: int = None
+    x: object = None          # the particles' positions (a field like h), None on the lattice
+
+    @property
+    def span(self) -> tuple:
+        """``(a, b)``: the domain the particles sit in."""
+        return (self.x0, self.x0 + self.n * self.dx)
+
+    def positions(self, idx) -> np.ndarray:
+        """The positions of the real particles ``idx``."""
+        idx = np.asarray(idx)
+        if self.x is None:
+            return self.x0 + (idx + 0.5) * self.dx
+        return self.interior(self.x).astype(np.float64)[idx]
 
     def interior(self, field):
         """``field``'s values at the real particles, as a numpy array."""
@@ -67,7 +81,7 @@ def scene_of(obj, name="") -> Scene:
         return obj
     view = obj.fields
     return Scene(view.h, view.Z, view.n, view.x0, view.dx, view.z_datum, name, view.owner,
-                 view.ghosts)
+                 view.ghosts, view.x)
 
 
 def default_box(scene: Scene, headroom=0.15):
@@ -76,7 +90,7 @@ def default_box(scene: Scene, headroom=0.15):
     lo, hi = float(Z.min()), float(max((Z + h).max(), Z.max()))
     span = hi - lo if hi > lo else 1.0
     zd = scene.z_datum
-    return (scene.x0, scene.x0 + scene.n * scene.dx, lo - 0.05 * span + zd, hi + headroom * span + zd)
+    return (*scene.span, lo - 0.05 * span + zd, hi + headroom * span + zd)
 
 
 def nice_step(span, target=8):
@@ -249,6 +263,8 @@ class _GGUIGeometry:
         ax0, ay0, ax1, ay1 = p.area
         s = p.scene
         self.n, self.m, self.stride, self.x0, self.dx = s.n, m, p.stride, s.x0, s.dx
+        self.x = s.x            # irregular particles: their positions (a field), else None
+        self.irregular = s.x is not None
         self.wet = p.wet_depth
         self.bx0, self.by0 = bx0, by0
         self.sx, self.sy = (ax1 - ax0) / (bx1 - bx0), (ay1 - ay0) / (by1 - by0)
@@ -264,7 +280,10 @@ class _GGUIGeometry:
         far = ti.Vector([ti.f32(FAR), ti.f32(FAR)])
         for k in range(self.m):
             i = ti.min(k * self.stride, self.n - 1)
-            cx = ti.f32(self.ax0 + (self.x0 + (i + 0.5) * self.dx - self.bx0) * self.sx)
+            xi = self.x0 + (i + 0.5) * self.dx
+            if ti.static(self.irregular):
+                xi = ti.cast(self.x[i], ti.f64)
+            cx = ti.f32(self.ax0 + (xi - self.bx0) * self.sx)
             if k == 0:
                 cx = ti.f32(self.ax0)
             if k == self.m - 1:
@@ -386,7 +405,7 @@ class Renderer:
             idx = np.minimum(np.arange(panel.m) * panel.stride, s.n - 1)
             Z = s.interior(s.Z)[idx].astype(np.float64)
             h = s.interior(s.h)[idx].astype(np.float64)
-            x = s.x0 + (idx + 0.5) * s.dx
+            x = s.positions(idx)
             x[0], x[-1] = panel.box[0], panel.box[1]
             wet_depth = panel.wet_depth
             Hs = np.where(h > wet_depth, Z + h, Z)

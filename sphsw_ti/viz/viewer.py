@@ -212,7 +212,7 @@ def add_water(viewer, x, *, remove=False, height=None, width=None) -> float:
     shrink = h_new < h_old          # removal scales hu with h (the velocity is kept)
     hu[shrink] *= h_new[shrink] / h_old[shrink]
     sim.set_state(h_new, hu)
-    delta = float(np.sum(h_new - h_old)) * sim.dx
+    delta = float(np.sum(sim.weights * (h_new - h_old)))
     viewer.added_mass += delta
     return delta
 
