@@ -172,8 +172,8 @@ MATRIX = [
 @pytest.mark.heavy
 @pytest.mark.parametrize("row", MATRIX, ids=lambda r: "-".join(str(v) for v in r.values()))
 def test_lake_at_rest_on_random_particles_every_option(row):
-    """10^4 steps of a lake at rest with emerged parts over a random rough bed on a random
-    set: ``|H - H0|``, ``|hu| <= 1e-13 H`` and the mass to 1e-14."""
+    """10^4 steps of a lake at rest with emerged parts (all wet with ``banks=False``) over a
+    random rough bed on a random set: ``|H - H0|``, ``|hu| <= 1e-13 H`` and the mass to 1e-14."""
     opts = dict(row)
     make = {"jittered": jittered, "ratio": ratio_set}[opts.pop("make")]
     friction = opts.pop("friction", None)
@@ -183,6 +183,9 @@ def test_lake_at_rest_on_random_particles_every_option(row):
     if opts["bc"] == "transmissive":      # open ends over water: the lake must reach them
         Z[:3] = Z[-3:] = H0 - 0.5
         h = np.maximum(H0 - Z, 0.0)
+    if opts.get("banks") is False:        # no dry banks: a lake at rest only where all is wet,
+        Z = np.minimum(Z, H0 - 0.05)      # as on the lattice (which warns on emerged beds)
+        h = H0 - Z
     sim = sphsw_ti.Simulation(DOMAIN, positions=x, topography=Z, h0=h, friction=friction,
                               specialize=(), **opts)
     sim.run(1e9, max_steps=10_000)
