@@ -307,3 +307,52 @@ def test_a_bad_particles_table_is_named(tmp_path, table, words):
     (tmp_path / "c.toml").write_text(text + "[particles]\n" + table)
     with pytest.raises(cases.CaseError, match=words):
         cases.load(tmp_path / "c.toml")
+
+
+@pytest.mark.heavy
+def test_an_ensemble_on_particles_gives_each_member_its_simulation_bits():
+    """An ``Ensemble`` on one shared irregular set, one member on its own positions: each
+    member's state, steps and mass balance are those of its ``Simulation`` run alone."""
+    rng = np.random.default_rng(7)
+    x, own = jittered(rng, 96), ratio_set(rng, 96)
+    bump = lambda s: 0.4 * np.exp(-(s - 6.0) ** 2)
+    members = [dict(topography=bump, h0=lambda s, hl=hl: np.where(s < 4.0, hl, 0.5))
+               for hl in (1.0, 1.5)]
+    members.append(dict(topography=bump, h0=lambda s: np.where(s < 4.0, 1.2, 0.0), positions=own))
+    ens = sphsw_ti.Ensemble(members, domain=DOMAIN, positions=x)
+    ens.run(0.5)
+    st = ens.state()
+    assert st["x"].shape == (3, 96) and np.array_equal(st["x"][2], own)
+    for k, member in enumerate(members):
+        kw = dict(member)
+        sim = sphsw_ti.Simulation(DOMAIN, positions=kw.pop("positions", x), **kw)
+        sim.run(0.5)
+        alone = sim.state()
+        assert np.array_equal(alone["h"], st["h"][k]) and np.array_equal(alone["hu"], st["hu"][k])
+        assert alone["steps"] == st["steps"][k]
+        assert ens.mass()[k] == sim.mass()
+        assert abs(ens.mass_balance()[k]["residual"]) <= 1e-14 * sim.mass()
+
+
+def test_an_ensemble_member_of_other_positions_is_refused_by_name():
+    x = jittered(np.random.default_rng(7), 96)
+    with pytest.raises(ValueError, match="member 1: positions must hold n=96"):
+        sphsw_ti.Ensemble([{}, dict(positions=x[:50])], domain=DOMAIN, positions=x)
+    with pytest.raises(ValueError, match="member 0: .*increasing"):
+        sphsw_ti.Ensemble([dict(positions=x[::-1])], domain=DOMAIN, n=96)
+
+
+@pytest.mark.heavy
+def test_a_sweep_of_a_case_on_particles_matches_its_single_run(tmp_path):
+    """``sphsw sweep`` of a case with ``[particles]``: the members run on its particles, and
+    the member at the case's parameters has the single run's L1 and steps."""
+    from sphsw_ti.io import cases, runner
+    from sphsw_ti.study import sweep as study
+    text = STOKER_TEXT.replace("[parameters]", "n = 120\n[parameters]")
+    (tmp_path / "c.toml").write_text(text + "[particles]\nresolution = [[0.0, 1.0], [25.0, 4.0], [50.0, 1.0]]\n")
+    case = cases.load(tmp_path / "c.toml")
+    points = study.design([study.parse_param("h_left=1.5:2.5:3")])
+    out = study.run_sweep(case, points)
+    single = runner.run_case(case)
+    row = out["rows"][1]
+    assert row["L1"] == single["errors"][-1]["L1"] and row["steps"] == single["steps"]

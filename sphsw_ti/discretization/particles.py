@@ -32,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..validation import finite_number, integer, shown
-from .lattice import MAX_PARTICLES, MAX_PARTICLES_TEXT, LatticeGradient, lattice_gradient
+from .lattice import (MAX_PARTICLES, MAX_PARTICLES_TEXT, LatticeGradient, UniformLattice,
+                      lattice_gradient)
 
 RESOLUTION_SAMPLES = 64      # quadrature points of resolution(x) per particle (placement)
 
@@ -201,6 +202,31 @@ class IrregularParticles:
             w += c * 0.5 * (x[K + k:size - K + k] - x[K - k:size - K - k])
         return w
 
+    def kernel_arrays(self, G: int, periodic: bool) -> tuple:
+        """``(x, omega, scale)`` over ``-G .. n + G - 1``: what the kernels read (the fields
+        ``x``, ``weight``, ``speed_scale``); ``scale_i = max 1/omega_j`` over ``|j - i| <= K``,
+        the step bound's per-particle factor."""
+        x_all = self.padded_x(G, periodic)
+        w_all = self.weights(G, periodic)
+        inv = 1.0 / w_all
+        scale = inv.copy()
+        for k in range(1, self.reach + 1):      # the largest 1 / omega_j within the reach
+            scale[k:] = np.maximum(scale[k:], inv[:-k])
+            scale[:-k] = np.maximum(scale[:-k], inv[k:])
+        return x_all, w_all, scale
+
     def mass_weights(self, periodic: bool) -> np.ndarray:
         """``omega_i`` of the real particles."""
         return self.weights(0, periodic)
+
+
+def particles_for(domain, n, positions, resolution, kernel, kappa, order):
+    """The particles a ``Simulation`` or an ``Ensemble`` runs on: the uniform lattice of ``n``
+    (default 400) when neither ``positions`` nor ``resolution`` is given, else the irregular
+    set (``IrregularParticles.build``; ``n`` follows from ``positions``)."""
+    if positions is None and resolution is None:
+        return UniformLattice.build(domain, 400 if n is None else n, kernel, kappa, order)
+    if positions is not None and n is not None:
+        raise ValueError("give n= or positions=, not both (n follows from positions)")
+    return IrregularParticles.build(domain, kernel, kappa, order, positions=positions,
+                                    resolution=resolution, n=400 if n is None else n)

@@ -160,15 +160,17 @@ class Case:
                             f"got n={n}")
         self.check_lattice(n)
         self.check_memory(n)
-        where = {}
+        return Simulation(self.domain, options=self.options, bc_base=self.base,
+                          **self.particle_keywords(n), **self.scene())
+
+    def particle_keywords(self, n=None) -> dict:
+        """Where its particles sit, as ``Simulation`` / ``Ensemble`` keywords: ``n`` (the
+        lattice), ``positions``, or ``resolution`` and ``n`` (``[particles]``)."""
         if self.particles and "positions" in self.particles:
-            where = {"positions": self.particles["positions"]}
-        elif self.particles:
-            where = {"resolution": self.particles["resolution"], "n": self.n if n is None else n}
-        else:
-            where = {"n": self.n if n is None else n}
-        return Simulation(self.domain, options=self.options, bc_base=self.base, **where,
-                          **self.scene())
+            return {"positions": self.particles["positions"]}
+        if self.particles:
+            return {"resolution": self.particles["resolution"], "n": self.n if n is None else n}
+        return {"n": self.n if n is None else n}
 
     def scene(self) -> dict:
         """The scene's ``Simulation`` keywords: ``topography``, ``h0``, ``hu0`` (the problem's,

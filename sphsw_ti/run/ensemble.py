@@ -32,7 +32,9 @@ import taichi as ti
 
 from ..boundaries.series import SLOT
 from ..boundaries.specs import EVENTS
-from ..discretization.lattice import MAX_PARTICLES, MAX_PARTICLES_TEXT, SIDES, UniformLattice
+from ..boundaries.specs import PERIODIC
+from ..discretization.lattice import MAX_PARTICLES, MAX_PARTICLES_TEXT, SIDES
+from ..discretization.particles import IrregularParticles, particles_for
 from ..runtime import backend, memory, shims
 from ..runtime.fields import RUN_SCALARS, RUN_STATE, scalar_type
 from ..runtime.pool import FieldPool
@@ -45,7 +47,7 @@ from .solver import Solver, fields_shape, lattice_constants
 
 # what may differ between the members of one ensemble (Simulation's keywords of a scene)
 MEMBER_KEYS = ("topography", "h0", "hu0", "bc", "friction", "rain", "infiltration", "cfl",
-               "max_retries")
+               "max_retries", "positions")
 # the ensemble's own per-member scalars: each member's target time and the solver that owns it
 EXTRA = {"t_end": "f64", "owner": "i32"}
 POOL_KEEP = 1
@@ -78,10 +80,7 @@ class EnsembleFields:
 
     def __init__(self, capacity, size, G, real, n_buffers, n_chunks, halos, table_rows,
                  rain_steps, reach=1, irregular=False):
-        if irregular:
-            raise ValueError("an Ensemble runs on the uniform lattice (n=); positions= and "
-                             "resolution= are for a Simulation")
-        self.irregular = False
+        self.irregular = bool(irregular)
         self.capacity, self.size, self.G, self.real = capacity, size, G, real
         n = size
         self.n_buffers, self.n_chunks, self.has_halos = n_buffers, n_chunks, halos
@@ -99,7 +98,11 @@ class EnsembleFields:
         self.fields = {name: block((m, width), offset=(0, -G)) for name in ("h", "hu", "Z")}
         self.fields["buffers"] = [tuple(block((m, width), offset=(0, -G)) for _ in range(2))
                                   for _ in range(n_buffers)]
-        for name in ("h", "hu", "Z"):
+        if irregular:      # each member's particles: positions, omega_i, step-bound scales
+            self.fields["x"] = block((m, width), ti.f64, offset=(0, -G))
+            for name in ("weight", "speed_scale"):
+                self.fields[name] = block((m, width), offset=(0, -G))
+        for name in ("h", "hu", "Z") + (("x", "weight", "speed_scale") if irregular else ()):
             setattr(self, name, MemberView(self, self.fields[name]))
         self.buffers = [tuple(MemberView(self, f) for f in pair) for pair in self.fields["buffers"]]
         if halos:
@@ -133,7 +136,7 @@ class EnsembleFields:
         self._tree = fb.finalize()
         self.solvers = {}
         item = 8 if real == ti.f64 else 4
-        self.bytes = m * ((3 + 2 * n_buffers) * width + (2 * n_chunks * (2 * G + 1) if halos else 0)) * item
+        self.bytes = m * ((3 + 2 * n_buffers + 3 * self.irregular) * width + (2 * n_chunks * (2 * G + 1) if halos else 0)) * item
 
     def side(self, name: str, side: str):
         return getattr(self, f"{name}_{side}")
@@ -281,6 +284,12 @@ def member_scene(lattice, options, k, spec, bc_base=None) -> Scene:
     if unknown:
         raise ValueError(f"member {k}: unknown key {unknown[0]!r}; allowed: {list(MEMBER_KEYS)}")
     scene_keys = {key: spec[key] for key in MEMBER_KEYS[:7] if key in spec}
+    if "positions" in spec:
+        try:
+            lattice = IrregularParticles.build(lattice.domain, options.kernel, options.kappa,
+                                               options.order, positions=spec["positions"])
+        except ValueError as exc:
+            raise ValueError(f"member {k}: {exc}") from None
     try:
         member_options = options.replace(**{key: spec[key] for key in ("cfl", "max_retries")
                                             if key in spec})
@@ -312,11 +321,13 @@ def prepare_member(scene, real, assembly) -> Member:
 
 
 class Ensemble:
-    """``m`` scenes on one lattice (``domain``, ``n``, ``options``) advanced together.
+    """``m`` scenes on one set of particles (``domain`` and ``n``, or ``positions`` /
+    ``resolution`` as for a ``Simulation``; ``options``) advanced together.
 
     ``members``: a list of dicts of the ``Simulation`` keywords that may differ between
     scenes (``MEMBER_KEYS``: ``topography``, ``h0``, ``hu0``, ``bc``, ``friction``, ``rain``,
-    ``infiltration``, ``cfl``, ``max_retries``), each validated as ``Simulation`` validates it
+    ``infiltration``, ``cfl``, ``max_retries``, and ``positions``: the member's own particles,
+    as many as the others'), each validated as ``Simulation`` validates it
     (the same errors, prefixed with the member). Each member gives the bits of
     ``Simulation(domain, n, options=options, **member)`` run through the same ``run`` times
     (callable boundary values and a ``source`` hook are not supported). ``capacity``: the
@@ -329,12 +340,13 @@ class Ensemble:
     exceeded). It needs an adaptive ``dt`` and one ``t_end`` for all.
     """
 
-    def __init__(self, members, *, domain=(0.0, 1.0), n=400, options=None, bc_base=None,
-                 capacity=None, shared_dt=False, **option_values):
+    def __init__(self, members, *, domain=(0.0, 1.0), n=None, positions=None, resolution=None,
+                 options=None, bc_base=None, capacity=None, shared_dt=False, **option_values):
         if isinstance(members, dict) or not hasattr(members, "__iter__"):
             raise ValueError(f"members must be a list of dicts of {list(MEMBER_KEYS)}, got {shown(members)}")
         options = merge_options(options, option_values)         # validated before Taichi starts
-        lattice = UniformLattice.build(domain, n, options.kernel, options.kappa, options.order)
+        lattice = particles_for(domain, n, positions, resolution, options.kernel, options.kappa,
+                                options.order)
         # at most MAX_PARTICLES / n members, counted (or taken up to one more) before a list of
         # them is made: range(10**12) or an endless generator is refused, not materialized
         most = MAX_PARTICLES // lattice.n
@@ -365,12 +377,22 @@ class Ensemble:
         self.domain, self.n, self.dx, self.g, self.x = (lattice.domain, lattice.n, lattice.dx,
                                                        options.g, lattice.x)
         real = {"f64": ti.f64, "f32": ti.f32}[options.dtype]
+        if not lattice.irregular and any(isinstance(spec, dict) and "positions" in spec
+                                         for spec in members):
+            # members of their own positions: the others on the lattice's, as particles
+            lattice = IrregularParticles.build(lattice.domain, options.kernel, options.kappa,
+                                               options.order, positions=lattice.x)
         scenes = [member_scene(lattice, options, k, spec, bc_base) for k, spec in enumerate(members)]
+        for k, scene in enumerate(scenes):
+            if scene.lattice.n != lattice.n:
+                raise ValueError(f"member {k}: positions must hold n={lattice.n} particles, as "
+                                 f"every member's, got {scene.lattice.n}")
         # every input is checked; now Taichi starts, and its backend decides the assembly
         self.backend = backend.init(options.arch)
         gpu = backend.is_gpu(self.backend)
         self.assembly = ("particle" if gpu else "window") if options.assembly == "auto" else options.assembly
         self.members = [prepare_member(scene, real, self.assembly) for scene in scenes]
+        self._particles = None     # irregular: per member (x, omega, scale) over the ghosts
         for mem in self.members:
             mem.scene.warn_unstable()
         self.m = m
@@ -437,6 +459,8 @@ class Ensemble:
             owner[k] = self._solvers[k].index
         fld.set_column(tables, "owner", owner)
         fld.set_column(tables, "count", n)
+        if self.lattice.irregular:
+            self._write_particles(width)
         fld.coefficients.from_numpy(np.array(self.lattice.coefficients, dtype=np.float64))
         for k, mem in enumerate(self.members):
             for name, value in lattice_constants(mem.choices, self.lattice.coefficients,
@@ -445,6 +469,8 @@ class Ensemble:
         for k, mem in enumerate(self.members):
             for name, value in mem.constants.items():
                 fld.column(tables, name)[k] = value
+            if self.lattice.irregular:     # the step floor scaled as the tracked speeds are
+                fld.column(tables, "lam_floor")[k] *= float(self._particles[k][2].max())
             fld.column(tables, "cfl")[k] = mem.scene.options.cfl
             fld.column(tables, "max_retries")[k] = mem.scene.options.max_retries
             fld.column(tables, "dt_given")[k] = 0.0 if self.options.dt is None else self.options.dt
@@ -472,6 +498,33 @@ class Ensemble:
             solver.runner.refresh()
         self.failures = {}
         self.initial_mass = self.mass()
+
+    def _write_particles(self, width):
+        """Irregular particles: each member's positions, ``omega_i`` and step-bound scales
+        (``IrregularParticles.kernel_arrays``, ghosts mirrored or periodic by its bc)."""
+        fld, cap, G = self._fields, self._fields.capacity, self._fields.G
+        self._particles = [mem.scene.lattice.kernel_arrays(G, mem.scene.bc[0].kind == PERIODIC)
+                           for mem in self.members]
+        arrays = {name: np.zeros((cap, width), dtype=np.float64 if name == "x" else self._np_real)
+                  for name in ("x", "weight", "speed_scale")}
+        for k, parts in enumerate(self._particles):
+            for name, values in zip(arrays, parts):
+                arrays[name][k, :len(values)] = values
+        for name, values in arrays.items():
+            fld.fields[name].from_numpy(values)
+
+    @property
+    def weights(self) -> np.ndarray:
+        """``omega_i`` of each member's particles, ``(m, n)`` (``dx`` each on the lattice)."""
+        if not self.lattice.irregular:
+            return np.full((self.m, self.n), self.dx)
+        G = self._fields.G
+        return np.stack([w[G:G + self.n] for _, w, _ in self._particles])
+
+    @property
+    def _volume_unit(self) -> float:
+        """What the kernels' booked depths are multiplied by (``Simulation._volume_unit``)."""
+        return 1.0 if self.lattice.irregular else self.dx
 
     def _write_sources(self):
         f, cap, n = self._fields.sources.fields, self._fields.capacity, self.n
@@ -501,10 +554,12 @@ class Ensemble:
         return self._fields.fields[name].to_numpy()[:self.m, G:G + n].astype(np.float64)
 
     def state(self) -> dict:
-        """``x`` (n,), ``Z``, ``h``, ``hu`` (m, n; Z in each member's datum), ``t``, ``steps``
-        (m,)."""
+        """``x`` (n,; (m, n) where members have their own positions), ``Z``, ``h``, ``hu``
+        (m, n; Z in each member's datum), ``t``, ``steps`` (m,)."""
         tables = self._fields.read()
-        return {"x": self.x.copy(), "Z": np.stack([mem.scene.Z for mem in self.members]),
+        xs = [mem.scene.lattice.x for mem in self.members]
+        same = all(x is xs[0] or np.array_equal(x, xs[0]) for x in xs)
+        return {"x": xs[0].copy() if same else np.stack(xs), "Z": np.stack([mem.scene.Z for mem in self.members]),
                 "h": self._rows("h"), "hu": self._rows("hu"),
                 "t": self._column(tables, "t"), "steps": self._column(tables, "steps")}
 
@@ -529,6 +584,8 @@ class Ensemble:
 
     def mass(self) -> np.ndarray:
         """``sum_i omega_i h_i`` of each member (``Simulation.mass``)."""
+        if self.lattice.irregular:
+            return np.array([math.fsum(w * row) for w, row in zip(self.weights, self._rows("h"))])
         return np.array([self.lattice.mass(row) for row in self._rows("h")])
 
     def mass_drift(self) -> np.ndarray:
@@ -540,7 +597,8 @@ class Ensemble:
         """Per member, the rain and infiltration volumes since ``reset`` (``Simulation``'s)."""
         vol = (self._fields.sources.fields["vol"].to_numpy()[:self.m] if self._fields.sources
                else np.zeros((self.m, 2)))
-        return [{"rain": float(v[0]) * self.dx, "infiltration": float(v[1]) * self.dx} for v in vol]
+        unit = self._volume_unit
+        return [{"rain": float(v[0]) * unit, "infiltration": float(v[1]) * unit} for v in vol]
 
     def mass_balance(self) -> list:
         """Per member, ``Simulation.mass_balance()``'s dict (``run.mass.balance``)."""
@@ -550,8 +608,8 @@ class Ensemble:
         for k in range(self.m):
             def scalar(name, k=k):
                 return self._fields.column(tables, name)[k]
-            terms = mass_book.terms_of(scalar, self.dx, added=0.0,
-                                       clipped=float(scalar("clipped_mass")) * self.dx,
+            terms = mass_book.terms_of(scalar, self._volume_unit, added=0.0,
+                                       clipped=float(scalar("clipped_mass")) * self._volume_unit,
                                        volumes=volumes[k])
             out.append(mass_book.balance(float(self.initial_mass[k]), float(now[k]), terms))
         return out

@@ -16,8 +16,8 @@ import taichi as ti
 from ..boundaries.series import SERIES_WINDOW, CallableWindow, table_rows, write_tables
 from ..boundaries.specs import EVENTS
 from ..boundaries.specs import PERIODIC
-from ..discretization.lattice import SIDES, UniformLattice
-from ..discretization.particles import IrregularParticles
+from ..discretization.lattice import SIDES
+from ..discretization.particles import particles_for
 from ..runtime import backend, memory
 from ..runtime.crossover import loop_for
 from ..runtime.pool import POOL
@@ -92,16 +92,8 @@ class Simulation:
                  options=None, bc_base=None, **option_values):
         # ---- validate everything before touching Taichi: nothing is half-built on error
         options = merge_options(options, option_values)
-        if positions is None and resolution is None:
-            lattice = UniformLattice.build(domain, 400 if n is None else n, options.kernel,
-                                           options.kappa, options.order)
-        else:
-            if positions is not None and n is not None:
-                raise ValueError("give n= or positions=, not both (n follows from positions)")
-            lattice = IrregularParticles.build(domain, options.kernel, options.kappa,
-                                               options.order, positions=positions,
-                                               resolution=resolution,
-                                               n=400 if n is None else n)
+        lattice = particles_for(domain, n, positions, resolution, options.kernel, options.kappa,
+                                options.order)
         memory.check_fits(f"n={lattice.n}", lattice.n * memory.PARTICLE_BYTES, hint="n")
         scene = Scene.build(lattice, options, topography=topography, h0=h0, hu0=hu0, bc=bc,
                             source=source, friction=friction, rain=rain,
@@ -208,15 +200,8 @@ class Simulation:
         lattice, fld = self.lattice, self._fields
         if not lattice.irregular:
             return np.full(self.n, self.dx)
-        periodic = self.bc[0].kind == PERIODIC
-        G, K = fld.G, lattice.reach
-        x_all = lattice.padded_x(G, periodic)
-        w_all = lattice.weights(G, periodic)
-        inv = 1.0 / w_all
-        scale = inv.copy()
-        for k in range(1, K + 1):      # the largest 1 / omega_j within the reach
-            scale[k:] = np.maximum(scale[k:], inv[:-k])
-            scale[:-k] = np.maximum(scale[:-k], inv[k:])
+        G = fld.G
+        x_all, w_all, scale = lattice.kernel_arrays(G, self.bc[0].kind == PERIODIC)
         fld.x.from_numpy(fld.padded(x_all, np.float64))
         fld.weight.from_numpy(fld.padded(w_all, self._np_real))
         fld.speed_scale.from_numpy(fld.padded(scale, self._np_real))

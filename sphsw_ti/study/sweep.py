@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from ..boundaries.series import read_table
-from ..discretization.lattice import UniformLattice
+from ..discretization.particles import particles_for
 from ..io import budget, cases, problems, runner
 from ..io.results import Staged, check_output_dir
 from ..run import ensemble
@@ -276,7 +276,10 @@ def member_spec(case) -> dict:
 def _group_key(case):
     """Members with the same key share an ensemble (cfl and max_retries are per member)."""
     o = case.options.replace(cfl=Options().cfl, max_retries=Options().max_retries)
-    return (case.n, case.domain, o, case.base)
+    where = case.particle_keywords()      # [particles]: positions by their bytes
+    return (case.n, case.domain, o, case.base,
+            tuple(sorted((k, v.tobytes() if isinstance(v, np.ndarray) else repr(v))
+                         for k, v in where.items())))
 
 
 def _label(point):
@@ -317,7 +320,10 @@ def validate(case, points) -> list:
             key = _group_key(mc)
             if key not in lattices:
                 o = mc.options
-                lattices[key] = UniformLattice.build(mc.domain, mc.n, o.kernel, o.kappa, o.order)
+                where = {"n": None, "positions": None, "resolution": None,
+                         **mc.particle_keywords()}
+                lattices[key] = particles_for(mc.domain, where["n"], where["positions"],
+                                              where["resolution"], o.kernel, o.kappa, o.order)
             lattice = lattices[key]
             problems.check_profiles(mc.setup(), lattice.x, mc.problem, mc.options.g, mc.options.dtype)
             ensemble.member_scene(lattice, mc.options, k, member_spec(mc), mc.base)
@@ -352,8 +358,8 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
         step = first.gauges["every"]
         gauge_at = {j * step for j in range(1, int(times[-1] / step) + 1)}
     start = time.perf_counter()
-    ens = Ensemble([member_spec(c) for c in cs], domain=first.domain, n=first.n,
-                   options=first.options, bc_base=first.base, capacity=capacity)
+    ens = Ensemble([member_spec(c) for c in cs], domain=first.domain, options=first.options,
+                   bc_base=first.base, capacity=capacity, **first.particle_keywords())
     setups = [c.setup() for c in cs]
     exact = [s.exact if c.exact_status(s)[0] else None for c, s in zip(cs, setups)]
     x = ens.x
@@ -386,7 +392,8 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
                 row.append((math.nan, math.nan))
             else:
                 e = runner.error_norms(st["h"][k],
-                                       runner.exact_depth(solution, x, float(st["t"][k])))
+                                       runner.exact_depth(solution, x, float(st["t"][k])),
+                                       ens.weights[k] if ens.lattice.irregular else None)
                 row.append((e["L1"], e["Linf"]))
         err.append(row)
     wall = time.perf_counter() - start
