@@ -3,8 +3,9 @@
 The layers, bottom up (``docs/architecture.md``): ``equations`` (exact solutions, steady
 states), ``discretization`` (kernels, the lattice), ``runtime`` (Taichi, fields, pool),
 ``scheme`` (fluxes, limiters, the balances), ``boundaries``, ``sources``, ``assembly``,
-``stepping``, ``run`` (Scene, Simulation, Ensemble, callbacks), ``io`` (cases, problems,
-profiles, results), ``viz``, ``study``, ``bench``, ``cli``.
+``stepping``, ``run`` (Scene, Simulation, Ensemble, callbacks), ``plane`` (Simulation2D: the
+scheme on a lattice in the plane), ``io`` (cases, problems, profiles, results), ``viz``,
+``study``, ``bench``, ``cli``.
 """
 import os as _os
 
@@ -19,8 +20,9 @@ from .run.callbacks import Gauges, MassBalanceLog, Snapshots
 from .run.ensemble import Ensemble
 from .run.options import Options
 from .run.simulation import Simulation
+from .plane import Simulation2D
 from .runtime.backend import init
 
-__all__ = ["Simulation", "Ensemble", "Options", "Gauges", "MassBalanceLog", "Snapshots",
+__all__ = ["Simulation", "Simulation2D", "Ensemble", "Options", "Gauges", "MassBalanceLog", "Snapshots",
            "TimeSeries", "Setup", "init", "cases", "exact", "problems", "steady"]
 __version__ = "0.1.0"

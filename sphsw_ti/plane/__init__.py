@@ -1,0 +1,6 @@
+"""The shallow-water equations in the plane (issue 24): the well-balanced SPH–FV hybrid scheme
+on a Cartesian lattice of particles, each pair along its axis with the 1D balance's pair
+values (``scheme``), the tangential momentum carried upwind by the pair's mass flux."""
+from .simulation import Simulation2D
+
+__all__ = ["Simulation2D"]

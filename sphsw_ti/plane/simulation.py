@@ -1,0 +1,207 @@
+"""``Simulation2D``: a scene in the plane on the Cartesian lattice (issue 24, first piece).
+
+The scheme is the 1D rest balance along each axis (``plane.solver``): first or second order
+(MUSCL along the pair), HLL or Rusanov, Euler / SSP-RK2 / SSP-RK3, walls or periodic sides.
+Not yet: the moving and auto balances, MUSCL–Hancock, open sides, sources, irregular particles.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from ..run.scene import merge_options
+from ..run.solver import Choices
+from ..runtime import backend
+from ..scheme.base import depth_thresholds
+from ..stepping.integrators import STAGE_WEIGHTS
+from ..validation import finite_number, shown
+from .lattice import SIDES_2D, PlaneLattice
+from .solver import PlaneFields, PlaneSolver
+
+BC_KINDS = ("wall", "periodic")
+
+
+def _sides(bc) -> dict:
+    """``bc``: one kind for every side, or a dict ``{left, right, bottom, top}`` (missing sides:
+    walls); periodic sides come in pairs."""
+    if isinstance(bc, str):
+        bc = {side: bc for side in SIDES_2D}
+    if not isinstance(bc, dict):
+        raise ValueError(f"bc must be 'wall', 'periodic' or a dict of {list(SIDES_2D)}, got {shown(bc)}")
+    unknown = sorted(set(bc) - set(SIDES_2D), key=str)
+    if unknown:
+        raise ValueError(f"bc: unknown side {unknown[0]!r}; allowed: {list(SIDES_2D)}")
+    out = {side: bc.get(side, "wall") for side in SIDES_2D}
+    for side, kind in out.items():
+        if kind not in BC_KINDS:
+            raise ValueError(f"bc[{side!r}] must be one of {list(BC_KINDS)} in the plane (open "
+                             f"sides are not built yet), got {shown(kind)}")
+    for a, b in (("left", "right"), ("bottom", "top")):
+        if (out[a] == "periodic") != (out[b] == "periodic"):
+            raise ValueError(f"bc: {a} and {b} must both be periodic or neither, got "
+                             f"{out[a]!r} and {out[b]!r}")
+    return out
+
+
+def _profile(name, value, X, Y, *, low=None) -> np.ndarray:
+    """A number, a callable ``f(x, y)`` of the particles' positions or an ``(nx, ny)`` array
+    -> a finite ``(nx, ny)`` float64 array (at least ``low``); a ``ValueError`` names it."""
+    if callable(value):
+        try:
+            value = value(X, Y)
+        except Exception as exc:       # the user's function: say which one failed
+            raise ValueError(f"{name}(x, y) raised {type(exc).__name__}: {exc}") from None
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), X.shape).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, a callable f(x, y) or an array of shape "
+                         f"{X.shape}, got {shown(value)}") from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite everywhere")
+    if low is not None and np.any(arr < low):
+        raise ValueError(f"{name} must be >= {low}, got {arr.min():g}")
+    return arr
+
+
+class Simulation2D:
+    """A scene on ``domain = ((x0, x1), (y0, y1))`` with ``n = (nx, ny)`` particles.
+
+    ``topography``, ``h0``, ``hu0``, ``hv0``: a number, a callable of ``(x, y)`` or an
+    ``(nx, ny)`` array; ``bc``: ``"wall"``, ``"periodic"`` or ``{"left", "right", "bottom",
+    "top"}``; solver options as for ``Simulation`` (``Options``: ``order``, ``flux``,
+    ``limiter``, ``integrator``, ``cfl``, ``dt``, ``banks``, ``kappa``, ``g``, ``dtype``...;
+    ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here)."""
+
+    def __init__(self, domain=((0.0, 1.0), (0.0, 1.0)), n=(64, 64), *, topography=0.0, h0=1.0,
+                 hu0=0.0, hv0=0.0, bc="wall", options=None, **option_values):
+        options = merge_options(options, option_values)
+        if options.balance not in ("auto", "rest"):
+            raise ValueError(f"balance={options.balance!r} is not built in the plane yet; "
+                             f"use 'rest' (or 'auto', which is 'rest' here)")
+        integrator = "ssprk2" if options.integrator == "auto" else options.integrator
+        if integrator not in ("euler", "ssprk2", "ssprk3"):
+            raise ValueError(f"integrator={integrator!r} is not built in the plane yet; use "
+                             f"'euler', 'ssprk2' or 'ssprk3'")
+        lattice = PlaneLattice.build(domain, n, options.kernel, options.kappa, options.order)
+        self.lattice, self.options, self.integrator = lattice, options, integrator
+        self.bc = _sides(bc)
+        X, Y = lattice.grid()
+        self.x, self.y = X, Y
+        Z = _profile("topography", topography, X, Y)
+        h = _profile("h0", h0, X, Y, low=0.0)
+        hu = _profile("hu0", hu0, X, Y)
+        hv = _profile("hv0", hv0, X, Y)
+        self.shape, self.dx, self.dy = lattice.shape, *lattice.spacing
+        self.z_datum = float(Z.min())          # X = h / H needs H = h + Z >= 0: Z shifted
+        self._initial = (Z, h, np.where(h > 0, hu, 0.0), np.where(h > 0, hv, 0.0))
+        h_scale = float(h.max()) if h.max() > 0 else 1.0
+        # ---- Taichi from here on
+        backend.init(options.arch)
+        real = {"f64": ti.f64, "f32": ti.f32}[options.dtype]
+        self._np_real = np.float64 if options.dtype == "f64" else np.float32
+        G, K = lattice.ghost_width(options.order), lattice.reach
+        self._fields = fld = PlaneFields(lattice.shape, G, real, K)
+        choices = Choices.of(options.replace(integrator=integrator, balance="rest"),
+                             integrator=integrator, assembly="particle", reach=K, bc=(),
+                             flat=False, wet=False, fixed_step=options.dt is not None)
+        coef = [ax.coefficients for ax in lattice.axes]
+        bound = [choices.bound_sum(c) for c in coef]
+        periodic = (self.bc["left"] == "periodic", self.bc["bottom"] == "periodic")
+        self._solver = PlaneSolver(fld, choices, periodic, bound)
+        fld.coef_x.from_numpy(np.array(coef[0], dtype=np.float64))
+        fld.coef_y.from_numpy(np.array(coef[1], dtype=np.float64))
+        eps = float(np.finfo(self._np_real).eps)
+        for name, value in {**depth_thresholds(h_scale, real),
+                            "xbar_tol": 64.0 * eps * max(sum(coef[0]), sum(coef[1]))}.items():
+            getattr(fld, name)[None] = value
+        self._weights = STAGE_WEIGHTS[integrator]
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def _padded(self, arr, periodic_x, periodic_y, mirror_sign=(1.0, 1.0)):
+        """``arr`` (nx, ny) with ``G`` ghosts a side: mirrored at walls (times ``mirror_sign``
+        per axis), wrapped on periodic axes; corners as the axes give them."""
+        G = self._fields.G
+        modes = ["wrap" if periodic_x else "symmetric", "wrap" if periodic_y else "symmetric"]
+        out = np.pad(arr, ((G, G), (0, 0)), mode=modes[0])
+        if not periodic_x and mirror_sign[0] != 1.0:
+            out[:G] *= mirror_sign[0]
+            out[-G:] *= mirror_sign[0]
+        out = np.pad(out, ((0, 0), (G, G)), mode=modes[1])
+        if not periodic_y and mirror_sign[1] != 1.0:
+            out[:, :G] *= mirror_sign[1]
+            out[:, -G:] *= mirror_sign[1]
+        return out.astype(self._np_real)
+
+    def reset(self):
+        """Back to the initial state at ``t = 0``."""
+        Z, h, hu, hv = self._initial
+        px, py = self.bc["left"] == "periodic", self.bc["bottom"] == "periodic"
+        fld = self._fields
+        fld.Z.from_numpy(self._padded(Z - self.z_datum, px, py))
+        fld.h.from_numpy(self._padded(h, px, py))
+        fld.hu.from_numpy(self._padded(hu, px, py, (-1.0, 1.0)))
+        fld.hv.from_numpy(self._padded(hv, px, py, (1.0, -1.0)))
+        fld.clipped[None] = 0.0
+        self.t, self.steps = 0.0, 0
+        self.initial_mass = self.mass()
+
+    def _interior(self, field) -> np.ndarray:
+        G = self._fields.G
+        nx, ny = self.shape
+        return field.to_numpy()[G:G + nx, G:G + ny].astype(np.float64)
+
+    def state(self) -> dict:
+        """``x``, ``y``, ``Z`` (your datum), ``h``, ``hu``, ``hv`` as ``(nx, ny)`` arrays,
+        ``t``, ``steps``."""
+        fld = self._fields
+        return {"x": self.x.copy(), "y": self.y.copy(), "Z": self._initial[0].copy(),
+                "h": self._interior(fld.h), "hu": self._interior(fld.hu),
+                "hv": self._interior(fld.hv), "t": self.t, "steps": self.steps}
+
+    def mass(self) -> float:
+        """``sum_ij h_ij dx dy`` (``math.fsum``: exactly rounded)."""
+        return math.fsum(self._interior(self._fields.h).ravel()) * self.dx * self.dy
+
+    def mass_balance(self) -> dict:
+        """``initial``, ``now``, ``clipped`` (negative round-off depths set to 0) and the
+        ``residual`` ``now - initial - clipped``."""
+        now = self.mass()
+        clipped = float(self._fields.clipped[None]) * self.dx * self.dy
+        return {"initial": self.initial_mass, "now": now, "clipped": clipped,
+                "residual": now - self.initial_mass - clipped}
+
+    def dt_bound(self) -> float:
+        """The largest first-order positive step for the current state."""
+        self._solver.fill_ghosts()
+        lam = self._solver.speed()
+        return math.inf if lam == 0.0 else 1.0 / lam
+
+    # ------------------------------------------------------------------ running
+    def run(self, t_end, *, max_steps=None):
+        """Advance to ``t_end`` (landing on it), or ``max_steps`` steps; returns ``self``."""
+        t_end = finite_number("t_end", t_end, low=0.0)
+        solver, weights = self._solver, self._weights
+        given = self.options.dt
+        done = 0
+        while self.t < t_end and (max_steps is None or done < max_steps):
+            bound = self.dt_bound()
+            dt = given if given is not None else self.options.cfl * bound
+            if given is not None and dt > bound:
+                raise ValueError(f"dt={given:g} is above the positivity bound {bound:.4g} for the "
+                                 f"current state; lower dt or leave it adaptive (dt=None)")
+            if not math.isfinite(dt):
+                dt = t_end - self.t          # nothing moves: no water, no bed
+            dt = min(dt, t_end - self.t)
+            solver.save()
+            for s, a in enumerate(weights):
+                if s:
+                    solver.fill_ghosts()
+                solver.rates()
+                solver.stage(dt, a)
+            self.t = self.t + dt if self.t + dt < t_end else float(t_end)
+            self.steps += 1
+            done += 1
+        return self
