@@ -104,3 +104,99 @@ def test_bad_input_is_refused_by_name(kwargs, words):
     args.update(kwargs)
     with pytest.raises(ValueError, match=words):
         Simulation2D(args.pop("domain"), args.pop("n"), **args)
+
+
+def test_thackers_paraboloid_solves_the_equations():
+    """The exact solution (``exact.thacker_paraboloid``): its PDE residuals by central
+    differences at wet points, and its volume, constant in time."""
+    from sphsw_ti.equations import exact
+    g, e, t = 9.81, 1e-5, 0.37
+    X, Y = np.meshgrid(np.linspace(1.6, 2.4, 9), np.linspace(1.6, 2.4, 9), indexing="ij")
+    f = exact.thacker_paraboloid
+    h, hu, hv = f(X, Y, t)
+    assert h.min() > 0.0
+    d_t = (f(X, Y, t + e)[0] - f(X, Y, t - e)[0]) / (2 * e)
+    d_x = (f(X + e, Y, t)[1] - f(X - e, Y, t)[1]) / (2 * e)
+    d_y = (f(X, Y + e, t)[2] - f(X, Y - e, t)[2]) / (2 * e)
+    assert np.abs(d_t + d_x + d_y).max() < 1e-9
+
+    def x_flux(x, y):
+        h, hu, _ = f(x, y, t)
+        return hu * hu / h + 0.5 * g * h * h
+
+    def xy_flux(x, y):
+        h, hu, hv = f(x, y, t)
+        return hu * hv / h
+    Z = exact.thacker_paraboloid_topography
+    momentum = ((f(X, Y, t + e)[1] - f(X, Y, t - e)[1]) / (2 * e)
+                + (x_flux(X + e, Y) - x_flux(X - e, Y)) / (2 * e)
+                + (xy_flux(X, Y + e) - xy_flux(X, Y - e)) / (2 * e)
+                + g * h * (Z(X + e, Y) - Z(X - e, Y)) / (2 * e))
+    assert np.abs(momentum).max() < 1e-9
+    grid = np.meshgrid(np.linspace(0, 4, 801), np.linspace(0, 4, 801), indexing="ij")
+    volumes = [f(*grid, s)[0].sum() for s in (0.0, 0.5, 1.0)]
+    assert max(volumes) - min(volumes) < 1e-6 * volumes[0]
+
+
+@pytest.mark.heavy
+def test_thackers_paraboloid_converges():
+    """The radially symmetric oscillation at a quarter period, n = 50, 100, 200: L1(h)
+    orders >= 1.5 (measured 1.52, 1.88), the mass to round-off, a moving shoreline."""
+    from sphsw_ti.equations import exact
+    t_end = exact.thacker_paraboloid_period() / 4
+    errors = []
+    for n in (50, 100, 200):
+        sim = Simulation2D(((0.0, 4.0), (0.0, 4.0)), (n, n),
+                           topography=exact.thacker_paraboloid_topography,
+                           h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0])
+        sim.run(t_end)
+        st = sim.state()
+        errors.append(np.abs(st["h"] - exact.thacker_paraboloid(st["x"], st["y"], t_end)[0]).mean())
+        assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.initial_mass
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders >= 1.5), (errors, orders)
+
+
+VULKAN_RUN = """
+import sys, numpy as np, sphsw_ti
+from sphsw_ti.equations import exact
+try:
+    sphsw_ti.init("vulkan")
+except ValueError as exc:
+    print(exc); sys.exit(3)
+sim = sphsw_ti.Simulation2D(((0, 4), (0, 4)), (60, 60), arch="vulkan",
+                            topography=exact.thacker_paraboloid_topography,
+                            h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0])
+sim.run(0.5)
+st = sim.state()
+np.savez(sys.argv[1], h=st["h"], hu=st["hu"], hv=st["hv"], steps=st["steps"],
+         residual=sim.mass_balance()["residual"])
+"""
+
+
+@pytest.mark.heavy
+@pytest.mark.vulkan
+@pytest.mark.subprocess
+def test_the_plane_runs_on_vulkan_as_on_the_cpu(tmp_path):
+    """Thacker's paraboloid on lavapipe: the CPU's steps, its state to round-off (measured
+    1.5e-16 relative in L1), the mass to round-off."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    from sphsw_ti.equations import exact
+    out = tmp_path / "vk.npz"
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.run([sys.executable, "-c", VULKAN_RUN, str(out)], capture_output=True,
+                          text=True, timeout=600, cwd=root,
+                          env={**__import__("os").environ, "PYTHONPATH": str(root)})
+    if proc.returncode == 3:
+        pytest.skip(f"no Vulkan device here ({proc.stdout.strip()})")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    vk = np.load(out)
+    sim = Simulation2D(((0, 4), (0, 4)), (60, 60), topography=exact.thacker_paraboloid_topography,
+                       h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0]).run(0.5)
+    st = sim.state()
+    assert int(vk["steps"]) == st["steps"]
+    for key in ("h", "hu", "hv"):
+        assert np.abs(vk[key] - st[key]).max() <= 1e-13
+    assert abs(float(vk["residual"])) <= 1e-14 * sim.initial_mass

@@ -595,6 +595,39 @@ def thacker_planar(x, t, a=1.0, h0=0.5, eta=0.5, L=4.0, g=9.81):
     return _arrays(h, h * u)
 
 
+def thacker_paraboloid_topography(x, y, a=1.0, h0=0.1, L=4.0):
+    """The paraboloid ``Z = -h0 (1 - r^2 / a^2)``, ``r`` from the centre of ``[0, L]^2``."""
+    r2 = (np.asarray(x, dtype=np.float64) - 0.5 * L) ** 2 + (np.asarray(y, dtype=np.float64) - 0.5 * L) ** 2
+    return -h0 * (1.0 - r2 / (a * a))
+
+
+def thacker_paraboloid_period(a=1.0, h0=0.1, g=9.81):
+    """``2 pi / omega``, ``omega = sqrt(8 g h0) / a``."""
+    return 2.0 * math.pi * a / math.sqrt(8.0 * g * h0)
+
+
+def thacker_paraboloid(x, y, t, a=1.0, r0=0.8, h0=0.1, L=4.0, g=9.81):
+    """Thacker's (1981) radially symmetric oscillation in the paraboloid
+    (``thacker_paraboloid_topography``) -> ``(h, hu, hv)`` (SWASHES 4.2.2):
+
+        H = h0 (sqrt(1 - A^2) / (1 - A cos wt) - 1 - r^2/a^2 ((1 - A^2) / (1 - A cos wt)^2 - 1)),
+        h = max(H - Z, 0),   (u, v) = w A sin(wt) / (2 (1 - A cos wt)) (x - L/2, y - L/2),
+
+    ``w = sqrt(8 g h0) / a``, ``A = (a^2 - r0^2) / (a^2 + r0^2)``: at ``t = 0`` the water is at
+    rest on ``r^2 < a r0``."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    w = math.sqrt(8.0 * g * h0) / a
+    A = (a * a - r0 * r0) / (a * a + r0 * r0)
+    c, s = math.cos(w * float(t)), math.sin(w * float(t))
+    d = 1.0 - A * c
+    r2 = (x - 0.5 * L) ** 2 + (y - 0.5 * L) ** 2
+    H = h0 * (math.sqrt(1.0 - A * A) / d - 1.0 - r2 / (a * a) * ((1.0 - A * A) / (d * d) - 1.0))
+    h = np.maximum(H - thacker_paraboloid_topography(x, y, a, h0, L), 0.0)
+    k = 0.5 * w * A * s / d
+    return h, h * k * (x - 0.5 * L), h * k * (y - 0.5 * L)
+
+
 # ---------------------------------------------------------------------------
 # Lake at rest
 # ---------------------------------------------------------------------------

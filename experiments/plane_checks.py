@@ -1,0 +1,63 @@
+"""The plane's figures of docs/plane.md §3: Thacker's paraboloid (convergence at T/4 and T),
+the rotated dam break (0°, 30°, 45°) and the throughput at 1000 x 1000.
+
+    python experiments/plane_checks.py
+"""
+import math
+import time
+
+import numpy as np
+
+import sphsw_ti
+from sphsw_ti.equations import exact
+
+
+def thacker():
+    period = exact.thacker_paraboloid_period()
+    for t_end in (period / 4, period):
+        prev = None
+        for n in (50, 100, 200):
+            sim = sphsw_ti.Simulation2D(((0, 4), (0, 4)), (n, n),
+                                        topography=exact.thacker_paraboloid_topography,
+                                        h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0])
+            sim.run(t_end)
+            st = sim.state()
+            l1 = np.abs(st["h"] - exact.thacker_paraboloid(st["x"], st["y"], t_end)[0]).mean()
+            order = "" if prev is None else f", order {math.log2(prev / l1):.2f}"
+            print(f"thacker t={t_end:.3f} n={n}: L1 {l1:.3e}{order}, mass residual "
+                  f"{sim.mass_balance()['residual']:.1e}")
+            prev = l1
+
+
+def rotation():
+    for n in (100, 200):
+        rows = []
+        for deg in (0, 30, 45):
+            c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+            sim = sphsw_ti.Simulation2D(((-1, 1), (-1, 1)), (n, n),
+                                        h0=lambda x, y: np.where(x * c + y * s < 0, 2.0, 1.0))
+            st = sim.run(0.1).state()
+            exact_h = exact.dam_break(st["x"] * c + st["y"] * s, 0.1, 2.0, 1.0, 0.0)[0]
+            disc = st["x"] ** 2 + st["y"] ** 2 < 0.25
+            rows.append((deg, np.abs(st["h"] - exact_h)[disc].mean()))
+        print(f"rotation n={n}: " + ", ".join(f"{d} deg L1 {e:.3e} ({e / rows[0][1]:.2f}x)"
+                                              for d, e in rows))
+
+
+def throughput():
+    for order, integrator in ((2, "ssprk2"), (1, "euler")):
+        sim = sphsw_ti.Simulation2D(((-1, 1), (-1, 1)), (1000, 1000), order=order,
+                                    integrator=integrator,
+                                    topography=lambda x, y: 0.3 * np.exp(-(x ** 2 + y ** 2) / 0.1),
+                                    h0=lambda x, y: np.where(x ** 2 + y ** 2 < 0.3, 1.0, 0.5))
+        sim.run(1e9, max_steps=2)                 # compiles
+        start = time.perf_counter()
+        sim.run(1e9, max_steps=10)
+        wall = time.perf_counter() - start
+        print(f"throughput order {order} {integrator}: {1e7 / wall:.3e} particle-steps/s")
+
+
+if __name__ == "__main__":
+    thacker()
+    rotation()
+    throughput()
