@@ -29,19 +29,31 @@ def thacker():
             prev = l1
 
 
+def cell_average(f, spacing, sub=8):
+    offsets = (np.arange(sub) + 0.5) / sub - 0.5
+    return lambda x, y: np.mean([f(x + a * spacing, y + b * spacing)
+                                 for a in offsets for b in offsets], axis=0)
+
+
 def rotation():
-    for n in (100, 200):
-        rows = []
-        for deg in (0, 30, 45):
-            c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-            sim = sphsw_ti.Simulation2D(((-1, 1), (-1, 1)), (n, n),
-                                        h0=lambda x, y: np.where(x * c + y * s < 0, 2.0, 1.0))
-            st = sim.run(0.1).state()
-            exact_h = exact.dam_break(st["x"] * c + st["y"] * s, 0.1, 2.0, 1.0, 0.0)[0]
-            disc = st["x"] ** 2 + st["y"] ** 2 < 0.25
-            rows.append((deg, np.abs(st["h"] - exact_h)[disc].mean()))
-        print(f"rotation n={n}: " + ", ".join(f"{d} deg L1 {e:.3e} ({e / rows[0][1]:.2f}x)"
-                                              for d, e in rows))
+    """The rotated dam break, cell-averaged (``averaged``) or sampled at the centres."""
+    for averaged in (True, False):
+        for diagonal in ((0.0, 1 / 3) if averaged else (0.0,)):
+            for n in (100, 200):
+                rows = []
+                for deg in (0, 30, 45):
+                    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+                    step = lambda x, y: np.where(x * c + y * s < 0, 2.0, 1.0)        # noqa: E731
+                    solution = lambda x, y: exact.dam_break(x * c + y * s, 0.1, 2.0, 1.0, 0.0)[0]  # noqa: E731
+                    if averaged:
+                        step, solution = cell_average(step, 2 / n), cell_average(solution, 2 / n)
+                    st = sphsw_ti.Simulation2D(((-1, 1), (-1, 1)), (n, n), h0=step,
+                                               diagonal=diagonal).run(0.1).state()
+                    disc = st["x"] ** 2 + st["y"] ** 2 < 0.25
+                    rows.append((deg, np.abs(st["h"] - solution(st["x"], st["y"]))[disc].mean()))
+                print(f"rotation {'averaged' if averaged else 'sampled'} diagonal={diagonal:.2f} "
+                      f"n={n}: " + ", ".join(f"{d} deg L1 {e:.3e} ({e / rows[0][1]:.2f}x)"
+                                             for d, e in rows))
 
 
 def throughput():

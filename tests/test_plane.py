@@ -31,11 +31,14 @@ def assert_at_rest(sim, Z, H0, tol=1e-13):
     assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.initial_mass
 
 
-@pytest.mark.parametrize("order, bc", [(1, "wall"), (2, {"left": "periodic", "right": "periodic"})])
-def test_lake_at_rest_with_islands_over_a_random_rough_bed(order, bc):
+@pytest.mark.parametrize("order, bc, diagonal", [
+    (1, "wall", 0.0), (2, {"left": "periodic", "right": "periodic"}, 0.0),
+    pytest.param(2, "wall", 1 / 3, marks=pytest.mark.heavy)])
+def test_lake_at_rest_with_islands_over_a_random_rough_bed(order, bc, diagonal):
     rng = np.random.default_rng(10 + order)
     Z, h = rough_bed_with_islands(rng, (30, 22))
-    sim = Simulation2D(DOMAIN, (30, 22), topography=Z, h0=h, order=order, bc=bc)
+    sim = Simulation2D(DOMAIN, (30, 22), topography=Z, h0=h, order=order, bc=bc,
+                       diagonal=diagonal)
     sim.run(1e9, max_steps=1000)
     assert sim.steps == 1000
     assert_at_rest(sim, Z, 1.0)
@@ -53,12 +56,15 @@ def test_lake_at_rest_with_islands_for_ten_thousand_steps(order, integrator, flu
     assert_at_rest(sim, Z, 1.0)
 
 
-def test_a_symmetric_dam_break_stays_symmetric_and_keeps_its_mass():
-    """A circular dam break over a centred bump onto a dry ring: the lattice's mirror and 90°
-    symmetries to round-off, the mass to round-off, h >= 0."""
+@pytest.mark.parametrize("diagonal", [0.0, pytest.param(1 / 3, marks=pytest.mark.heavy)])
+def test_a_symmetric_dam_break_stays_symmetric_and_keeps_its_mass(diagonal):
+    """A circular dam break over a centred bump onto dry corners: the lattice's mirror and 90°
+    symmetries to round-off, the mass to round-off, h >= 0 (also with diagonal pairs, whose
+    ghosts are the corners)."""
     bump = lambda x, y: 0.3 * np.exp(-(x ** 2 + y ** 2) / 0.1)          # noqa: E731
     h0 = lambda x, y: np.where(x ** 2 + y ** 2 < 0.3, 1.0, 0.1) * (np.abs(x) + np.abs(y) < 1.6)  # noqa: E731
-    sim = Simulation2D(((-1.0, 1.0), (-1.0, 1.0)), (40, 40), topography=bump, h0=h0)
+    sim = Simulation2D(((-1.0, 1.0), (-1.0, 1.0)), (40, 40), topography=bump, h0=h0,
+                       diagonal=diagonal)
     assert (sim.state()["h"] == 0).sum() > 0          # dry corners to start with
     sim.run(0.3)
     st = sim.state()
@@ -86,6 +92,33 @@ def test_a_y_invariant_scene_gives_the_1d_solvers_bits(order):
     assert np.all(plane["hv"] == 0.0)
 
 
+def cell_average(f, spacing, sub=8):
+    """``f(x, y)`` averaged over the lattice cell around each point (``sub**2`` samples)."""
+    offsets = (np.arange(sub) + 0.5) / sub - 0.5
+    return lambda x, y: np.mean([f(x + a * spacing, y + b * spacing)
+                                 for a in offsets for b in offsets], axis=0)
+
+
+@pytest.mark.heavy
+def test_a_dam_break_at_any_angle_to_the_lattice_has_the_same_error():
+    """Stoker's dam break (h 2 -> 1) at 0, 30 and 45 degrees to the lattice (n = 100 on
+    [-1, 1]^2, t = 0.1), its cells averaged at t = 0 and the rotated 1D solution averaged the
+    same way: L1 over r < 0.5 within 10 % of the 0-degree one (measured 0.92x, 0.93x).
+    Sampled at the cell centres instead, the 45-degree dam gives its diagonal cells one side
+    (1.31x: the data's error, not the scheme's)."""
+    from sphsw_ti.equations import exact
+    errors = []
+    for degrees in (0, 30, 45):
+        c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+        h0 = cell_average(lambda x, y: np.where(x * c + y * s < 0.0, 2.0, 1.0), 0.02)
+        st = Simulation2D(((-1.0, 1.0), (-1.0, 1.0)), (100, 100), h0=h0).run(0.1).state()
+        h_exact = cell_average(lambda x, y: exact.dam_break(x * c + y * s, 0.1, 2.0, 1.0, 0.0)[0],
+                               0.02)(st["x"], st["y"])
+        disc = st["x"] ** 2 + st["y"] ** 2 < 0.25
+        errors.append(np.abs(st["h"] - h_exact)[disc].mean())
+    assert np.all(np.abs(np.array(errors) / errors[0] - 1.0) <= 0.1), errors
+
+
 @pytest.mark.parametrize("kwargs, words", [
     (dict(n=(20,)), "n must be a pair"),
     (dict(n=(20, 3)), "along y: n must be in"),
@@ -98,6 +131,7 @@ def test_a_y_invariant_scene_gives_the_1d_solvers_bits(order):
     (dict(hu0=lambda x, y: 1 / 0), "hu0\\(x, y\\) raised ZeroDivisionError"),
     (dict(balance="moving"), "balance='moving' is not built in the plane yet"),
     (dict(integrator="hancock"), "integrator='hancock' is not built in the plane yet"),
+    (dict(diagonal=1.0), "diagonal must be <= 0.9"),
 ])
 def test_bad_input_is_refused_by_name(kwargs, words):
     args = dict(domain=((0.0, 1.0), (0.0, 1.0)), n=(20, 20))

@@ -21,6 +21,28 @@ from .lattice import SIDES_2D, PlaneLattice
 from .solver import PlaneFields, PlaneSolver
 
 BC_KINDS = ("wall", "periodic")
+DIAGONAL = 0.0      # the share of the diagonal pairs in the gradient (pair_directions)
+
+
+def pair_directions(lattice, diagonal) -> tuple:
+    """The pair directions ``(di, dj, k, n_x, n_y)`` and their coefficients ``c_d``: the 1D
+    lattice's pairs along each axis (``c_k`` of its spacing), and with ``diagonal = s > 0``
+    the pairs to the four diagonal neighbours, ``d = (dx, +-dy)``, ``n = d / |d|``, with
+    ``c_g = s |d| / (2 max(dx, dy)^2)``. The gradient stays consistent, ``sum_d c_d |d|
+    n_d n_d^T = I``: the diagonals carry ``s dx^2 / max^2`` of the ``xx`` moment
+    (``s dy^2 / max^2`` of ``yy``) and the axis coefficients the rest."""
+    (ax, ay), (dx, dy) = lattice.axes, lattice.spacing
+    length = math.hypot(dx, dy)
+    c_g = diagonal * length / (2.0 * max(dx, dy) ** 2)
+    share_x, share_y = 2.0 * c_g * dx * dx / length, 2.0 * c_g * dy * dy / length
+    directions, coef = [], []
+    for k, (cx, cy) in enumerate(zip(ax.coefficients, ay.coefficients), start=1):
+        directions += [(1, 0, k, 1.0, 0.0), (0, 1, k, 0.0, 1.0)]
+        coef += [cx * (1.0 - share_x) if share_x else cx, cy * (1.0 - share_y) if share_y else cy]
+    if diagonal > 0.0:
+        directions += [(1, 1, 1, dx / length, dy / length), (1, -1, 1, dx / length, -dy / length)]
+        coef += [c_g, c_g]
+    return tuple(directions), coef
 
 
 def _sides(bc) -> dict:
@@ -72,10 +94,13 @@ class Simulation2D:
     ``(nx, ny)`` array; ``bc``: ``"wall"``, ``"periodic"`` or ``{"left", "right", "bottom",
     "top"}``; solver options as for ``Simulation`` (``Options``: ``order``, ``flux``,
     ``limiter``, ``integrator``, ``cfl``, ``dt``, ``banks``, ``kappa``, ``g``, ``dtype``...;
-    ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here)."""
+    ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here);
+    ``diagonal``: the diagonal pairs' share of the gradient (``pair_directions``; 0: the
+    axis pairs only)."""
 
     def __init__(self, domain=((0.0, 1.0), (0.0, 1.0)), n=(64, 64), *, topography=0.0, h0=1.0,
-                 hu0=0.0, hv0=0.0, bc="wall", options=None, **option_values):
+                 hu0=0.0, hv0=0.0, bc="wall", diagonal=DIAGONAL, options=None,
+                 **option_values):
         options = merge_options(options, option_values)
         if options.balance not in ("auto", "rest"):
             raise ValueError(f"balance={options.balance!r} is not built in the plane yet; "
@@ -85,6 +110,7 @@ class Simulation2D:
             raise ValueError(f"integrator={integrator!r} is not built in the plane yet; use "
                              f"'euler', 'ssprk2' or 'ssprk3'")
         lattice = PlaneLattice.build(domain, n, options.kernel, options.kappa, options.order)
+        self.diagonal = finite_number("diagonal", diagonal, low=0.0, low_open=False, high=0.9)
         self.lattice, self.options, self.integrator = lattice, options, integrator
         self.bc = _sides(bc)
         X, Y = lattice.grid()
@@ -102,19 +128,19 @@ class Simulation2D:
         real = {"f64": ti.f64, "f32": ti.f32}[options.dtype]
         self._np_real = np.float64 if options.dtype == "f64" else np.float32
         G, K = lattice.ghost_width(options.order), lattice.reach
-        self._fields = fld = PlaneFields(lattice.shape, G, real, K)
+        self._fields = fld = PlaneFields(lattice.shape, G, real,
+                                         2 * K + (2 if self.diagonal > 0.0 else 0))
         choices = Choices.of(options.replace(integrator=integrator, balance="rest"),
                              integrator=integrator, assembly="particle", reach=K, bc=(),
                              flat=False, wet=False, fixed_step=options.dt is not None)
-        coef = [ax.coefficients for ax in lattice.axes]
-        bound = [choices.bound_sum(c) for c in coef]
+        directions, coef = pair_directions(lattice, self.diagonal)
         periodic = (self.bc["left"] == "periodic", self.bc["bottom"] == "periodic")
-        self._solver = PlaneSolver(fld, choices, periodic, bound)
-        fld.coef_x.from_numpy(np.array(coef[0], dtype=np.float64))
-        fld.coef_y.from_numpy(np.array(coef[1], dtype=np.float64))
+        self._solver = PlaneSolver(fld, choices, periodic, directions,
+                                   choices.bound_sum([1.0]))
+        fld.coef.from_numpy(np.array(coef, dtype=np.float64))
         eps = float(np.finfo(self._np_real).eps)
         for name, value in {**depth_thresholds(h_scale, real),
-                            "xbar_tol": 64.0 * eps * max(sum(coef[0]), sum(coef[1]))}.items():
+                            "xbar_tol": 64.0 * eps * sum(coef)}.items():
             getattr(fld, name)[None] = value
         self._weights = STAGE_WEIGHTS[integrator]
         self.reset()

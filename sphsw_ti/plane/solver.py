@@ -17,16 +17,19 @@ import taichi as ti
 
 from ..scheme.rest import RestBalance
 
+AXIS_X = (1, 0, 1, 1.0, 0.0)      # (di, dj, k, n_x, n_y): the first pair along x
+AXIS_Y = (0, 1, 1, 0.0, 1.0)
+
 
 @ti.data_oriented
 class PlaneFields:
     """``h``, ``hu``, ``hv``, ``Z`` over ``(-G .. nx + G - 1) x (-G .. ny + G - 1)``, the step's
-    start (``h0``, ``hu0``, ``hv0``), the rates, the pair coefficients per axis and the scalars
+    start (``h0``, ``hu0``, ``hv0``), the rates, the pair coefficients per direction and the scalars
     the 1D scheme reads by name (``shore_depth``, ``dry_eps2``, ``xbar_tol``)."""
 
     STATE = ("h", "hu", "hv")
 
-    def __init__(self, shape, G, real, reach):
+    def __init__(self, shape, G, real, directions):
         self.real, self.G, self.shape = real, G, tuple(shape)
         nx, ny = shape
         fb = ti.FieldsBuilder()
@@ -34,8 +37,8 @@ class PlaneFields:
             f = ti.field(real)
             fb.dense(ti.ij, (nx + 2 * G, ny + 2 * G)).place(f, offset=(-G, -G))
             setattr(self, name, f)
-        self.coef_x, self.coef_y = ti.field(ti.f64), ti.field(ti.f64)
-        fb.dense(ti.i, reach).place(self.coef_x, self.coef_y)
+        self.coef = ti.field(ti.f64)             # per pair direction (PlaneSolver.directions)
+        fb.dense(ti.i, directions).place(self.coef)
         for name, dtype in (("shore_depth", real), ("dry_eps2", real), ("xbar_tol", real),
                             ("lam", real), ("clipped", ti.f64)):
             setattr(self, name, ti.field(dtype))
@@ -50,80 +53,118 @@ class PlaneSolver:
     ``periodic = (along x, along y)``; the other sides are walls (mirror ghosts, normal
     discharge reversed)."""
 
-    def __init__(self, fields, choices, periodic, bound):
+    def __init__(self, fields, choices, periodic, directions, bound_factor):
         self.fields = fields
         self.scheme = RestBalance(choices, fields)
         self.real = fields.real
         self.order = int(choices.order)
-        self.K = int(choices.reach)
         self.G = fields.G
         self.nx, self.ny = fields.shape
         self.periodic = tuple(bool(p) for p in periodic)
-        self.bound = tuple(float(b) for b in bound)      # sum_k c_k per axis (order 2: doubled)
+        # the pairs (i, j) -> (i + k di, j + k dj): (di, dj, k, n_x, n_y), their c in fields.coef
+        self.directions = tuple(directions)
+        self.bound_factor = float(bound_factor)        # order 2 (not predicted): 2
 
-    # ------------------------------------------------------------ one pair along an axis
+    # ------------------------------------------------------------ one pair along a direction
     @ti.func
-    def _member(self, axis: ti.template(), i, j):
-        """Particle ``(i, j)``'s 1D state along ``axis`` (the discharge normal to it) and its
-        limited slopes along it (order 2)."""
-        st = self._state(axis, i, j)
+    def _normal(self, d: ti.template(), hu, hv):
+        """The discharge along direction ``d``'s unit vector ``n`` (on an axis: ``hu`` or
+        ``hv`` itself, the 1D discharge to the bit)."""
+        di, dj, _, n_x, n_y = ti.static(d)
+        out = hu
+        if ti.static(dj == 0):
+            out = hu
+        elif ti.static(di == 0):
+            out = hv
+        else:
+            out = hu * self.real(n_x) + hv * self.real(n_y)
+        return out
+
+    @ti.func
+    def _along_tangent(self, d: ti.template(), hu, hv):
+        """The discharge along ``t = (-n_y, n_x)``."""
+        di, dj, _, n_x, n_y = ti.static(d)
+        out = hv
+        if ti.static(dj == 0):
+            out = hv
+        elif ti.static(di == 0):
+            out = -hu
+        else:
+            out = hv * self.real(n_x) - hu * self.real(n_y)
+        return out
+
+    @ti.func
+    def _state(self, d: ti.template(), i, j):
+        f = self.fields
+        return self.scheme.state_of(f.h[i, j], self._normal(d, f.hu[i, j], f.hv[i, j]), f.Z[i, j])
+
+    @ti.func
+    def _member(self, d: ti.template(), i, j):
+        """Particle ``(i, j)``'s 1D state along ``d`` and its limited slopes along it
+        (order 2: from its neighbours one lattice step ``(di, dj)`` either way)."""
+        di, dj = ti.static(d[0], d[1])
+        st = self._state(d, i, j)
         sl = self.scheme.Slopes.zero()
         if ti.static(self.order == 2):
-            di, dj = ti.static((1, 0) if axis == 0 else (0, 1))
-            sl = self.scheme.slopes_of(i, self._state(axis, i - di, j - dj), st,
-                                       self._state(axis, i + di, j + dj))
+            sl = self.scheme.slopes_of(i, self._state(d, i - di, j - dj), st,
+                                       self._state(d, i + di, j + dj))
         return st, sl
 
     @ti.func
-    def _state(self, axis: ti.template(), i, j):
-        f = self.fields
-        q = f.hu[i, j] if ti.static(axis == 0) else f.hv[i, j]
-        return self.scheme.state_of(f.h[i, j], q, f.Z[i, j])
-
-    @ti.func
-    def _tangential(self, axis: ti.template(), i, j):
-        f = self.fields
-        q = f.hv[i, j] if ti.static(axis == 0) else f.hu[i, j]
-        return self.scheme.velocity(f.h[i, j], q)
-
-    @ti.func
-    def _pair(self, axis: ti.template(), k: ti.template(), i, j):
-        """The pair from ``(i, j)`` to ``k`` further along ``axis``: the 1D pair values and the
-        tangential momentum flux ``X F^H t_up``."""
-        di, dj = ti.static((k, 0) if axis == 0 else (0, k))
-        st_L, sl_L = self._member(axis, i, j)
-        st_R, sl_R = self._member(axis, i + di, j + dj)
+    def _pair(self, d: ti.template(), i, j):
+        """The pair from ``(i, j)`` to ``(i + k di, j + k dj)``: the 1D pair values along ``n``
+        and the tangential momentum flux ``X F^H u_t`` of the member the mass leaves."""
+        di, dj, k = ti.static(d[0] * d[2], d[1] * d[2], d[2])
+        st_L, sl_L = self._member(d, i, j)
+        st_R, sl_R = self._member(d, i + di, j + dj)
         p = self.scheme.pair(k, i, st_L, st_R, sl_L, sl_R)
-        t_up = self._tangential(axis, i + di, j + dj)
+        f = self.fields
+        side_i, side_j = i + di, j + dj
         if p.mass > 0.0:
-            t_up = self._tangential(axis, i, j)
-        return p, p.mass * t_up
+            side_i, side_j = i, j
+        u_t = self.scheme.velocity(f.h[side_i, side_j], self._along_tangent(
+            d, f.hu[side_i, side_j], f.hv[side_i, side_j]))
+        return p, p.mass * u_t
 
     # ------------------------------------------------------------ kernels
     @ti.kernel
     def rates(self):
+        """``dh/dt = -sum_d c_d (m_{i,i+d} - m_{i-d,i})`` (the pair mass fluxes), and per
+        component ``x``, ``y`` the 1D momentum rate of the pair sums weighted by ``c_d n_x``
+        (``c_d n_y``), less the tangential fluxes weighted by ``c_d t_x`` (``c_d t_y``)."""
         f = self.fields
         for i, j in ti.ndrange(self.nx, self.ny):
-            sx = self.scheme.start_sums()
-            sy = self.scheme.start_sums()
-            tx = ti.cast(0.0, self.real)        # A_x[X F^H v_up]: into hv
-            ty = ti.cast(0.0, self.real)        # A_y[X F^H u_up]: into hu
-            for k in ti.static(range(1, self.K + 1)):
-                cx = self.real(f.coef_x[k - 1])
-                cy = self.real(f.coef_y[k - 1])
-                right, t_right = self._pair(0, k, i, j)
-                left, t_left = self._pair(0, k, i - k, j)
-                sx = self.scheme.accumulate(sx, cx, right, left)
-                tx += cx * (t_right - t_left)
-                up, t_up = self._pair(1, k, i, j)
-                down, t_down = self._pair(1, k, i, j - k)
-                sy = self.scheme.accumulate(sy, cy, up, down)
-                ty += cy * (t_up - t_down)
-            rh_x, rq_x = self.scheme.balance_rates(self._state(0, i, j), sx)
-            rh_y, rq_y = self.scheme.balance_rates(self._state(1, i, j), sy)
-            f.rh[i, j] = rh_x + rh_y
-            f.rhu[i, j] = rq_x - ty
-            f.rhv[i, j] = rq_y - tx
+            rate_h = ti.cast(0.0, self.real)
+            sums_x = self.scheme.start_sums()
+            sums_y = self.scheme.start_sums()
+            tan_x = ti.cast(0.0, self.real)      # the tangential fluxes' x and y components
+            tan_y = ti.cast(0.0, self.real)
+            for s in ti.static(range(len(self.directions))):
+                d = ti.static(self.directions[s])
+                di, dj, k, n_x, n_y = ti.static(d)
+                c = self.real(f.coef[s])
+                ahead, t_ahead = self._pair(d, i, j)
+                behind, t_behind = self._pair(d, i - di * k, j - dj * k)
+                rate_h -= c * (ahead.mass - behind.mass)
+                if ti.static(n_x != 0.0):       # t = (-n_y, n_x)
+                    sums_x = self.scheme.accumulate(sums_x, self._times(c, n_x), ahead, behind)
+                    tan_y += self._times(c, n_x) * (t_ahead - t_behind)
+                if ti.static(n_y != 0.0):
+                    sums_y = self.scheme.accumulate(sums_y, self._times(c, n_y), ahead, behind)
+                    tan_x += self._times(c, -n_y) * (t_ahead - t_behind)
+            _, rate_hu = self.scheme.balance_rates(self._state(AXIS_X, i, j), sums_x)
+            _, rate_hv = self.scheme.balance_rates(self._state(AXIS_Y, i, j), sums_y)
+            f.rh[i, j] = rate_h
+            f.rhu[i, j] = rate_hu - tan_x
+            f.rhv[i, j] = rate_hv - tan_y
+
+    @ti.func
+    def _times(self, c, factor: ti.template()):
+        """``c * factor``; ``c`` itself for a factor of 1 (an axis: the 1D bits)."""
+        out = c
+        if ti.static(factor != 1.0):
+            out = c * self.real(factor)
+        return out
 
     @ti.kernel
     def fill_ghosts(self):
@@ -136,7 +177,9 @@ class PlaneSolver:
     def _fill_axis(self, axis: ti.template()):
         """The ``G`` ghosts at both ends of every line along ``axis``."""
         f, G = self.fields, self.G
-        n, across = ti.static((self.nx, self.ny) if axis == 0 else (self.ny, self.nx))
+        n = ti.static(self.nx if axis == 0 else self.ny)
+        # the lines along y run over the x ghosts too: the corners, mirrored twice
+        across = ti.static((0, self.ny) if axis == 0 else (-G, self.nx + G))
         normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
         for c, m in ti.ndrange(across, G):
             src_lo, src_hi, sign = m, n - 1 - m, -1.0
@@ -186,14 +229,18 @@ class PlaneSolver:
 
     @ti.kernel
     def speed(self) -> ti.f64:
-        """``max_ij (|u| + c) sum c^x + (|v| + c) sum c^y``, ``c = sqrt(g H)``: the first-order
-        update is positive for ``dt`` up to its inverse (the 1D bound, per axis)."""
+        """``max_ij sum_d b c_d (|u . n_d| + c)``, ``c = sqrt(g H)``, ``b`` 2 at order 2 (else 1):
+        the first-order update is positive for ``dt`` up to its inverse (the 1D bound, summed
+        over the pair directions)."""
         f = self.fields
         lam = ti.cast(0.0, ti.f64)
         for i, j in ti.ndrange(self.nx, self.ny):
             h = f.h[i, j]
             c = ti.sqrt(self.real(self.scheme.g_value) * (h + f.Z[i, j]))
-            u = ti.abs(self.scheme.velocity(h, f.hu[i, j]))
-            v = ti.abs(self.scheme.velocity(h, f.hv[i, j]))
-            ti.atomic_max(lam, ti.cast((u + c) * self.bound[0] + (v + c) * self.bound[1], ti.f64))
+            total = ti.cast(0.0, ti.f64)
+            for s in ti.static(range(len(self.directions))):
+                d = ti.static(self.directions[s])
+                u_n = ti.abs(self.scheme.velocity(h, self._normal(d, f.hu[i, j], f.hv[i, j])))
+                total += ti.cast((u_n + c) * self.real(self.bound_factor * f.coef[s]), ti.f64)
+            ti.atomic_max(lam, total)
         return lam
