@@ -234,3 +234,22 @@ def test_the_plane_runs_on_vulkan_as_on_the_cpu(tmp_path):
     for key in ("h", "hu", "hv"):
         assert np.abs(vk[key] - st[key]).max() <= 1e-13
     assert abs(float(vk["residual"])) <= 1e-14 * sim.initial_mass
+
+
+def test_the_plane_picture_shows_water_where_it_is_wet(tmp_path):
+    """The matplotlib picture of Thacker's bowl: a PNG with the water's colours inside the
+    shoreline and the ground colour outside it, and the section below."""
+    import matplotlib.image as mpimg
+    from sphsw_ti.equations import exact
+    from sphsw_ti.viz.plane_plots import save_plane_figure
+    from sphsw_ti.viz.render import GROUND
+    sim = Simulation2D(((0.0, 4.0), (0.0, 4.0)), (40, 40),
+                       topography=exact.thacker_paraboloid_topography,
+                       h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0])
+    path = save_plane_figure(sim.run(0.2).state(), tmp_path / "bowl.png", title="bowl")
+    img = mpimg.imread(path)[..., :3]
+    assert img.shape[0] > 500 and img.shape[1] > 500
+    ground = np.all(np.abs(img - np.array(GROUND)) < 0.02, axis=-1)
+    blue = (img[..., 2] > img[..., 0] + 0.15)
+    assert ground.mean() > 0.05 and blue.mean() > 0.05
+    assert list(tmp_path.iterdir()) == [path]

@@ -1,0 +1,66 @@
+"""The plane's matplotlib picture (no display needed): the depth over the particles with the
+bed's contours and the dry ground in its colour, and a section along x at one y (the free
+surface over the ground), from a ``Simulation2D.state()``."""
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .render import GROUND, WATER
+
+
+def plane_figure(state, *, section_y=None, title=""):
+    """A matplotlib ``Figure`` of ``state`` (``x``, ``y``, ``Z``, ``h`` as ``(nx, ny)``
+    arrays): the depth map (dry particles in the ground colour, ``Z`` contours) and the
+    section at ``section_y`` (default: the middle row), ``H = h + Z`` over ``Z``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import LinearSegmentedColormap
+    from matplotlib.figure import Figure
+    x, y, Z, h = (np.asarray(state[k], dtype=np.float64) for k in ("x", "y", "Z", "h"))
+    xs, ys = x[:, 0], y[0, :]
+    row = len(ys) // 2 if section_y is None else int(np.argmin(np.abs(ys - section_y)))
+    fig = Figure(figsize=(7.0, 7.5), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_map, ax_cut = fig.subplots(2, 1, height_ratios=(3, 1))
+    extent = (xs[0] - 0.5 * (xs[1] - xs[0]), xs[-1] + 0.5 * (xs[1] - xs[0]),
+              ys[0] - 0.5 * (ys[1] - ys[0]), ys[-1] + 0.5 * (ys[1] - ys[0]))
+    dry = np.ma.masked_where(h > 0, np.ones_like(h))
+    ax_map.imshow(dry.T, origin="lower", extent=extent, cmap=LinearSegmentedColormap.from_list(
+        "ground", [GROUND, GROUND]), vmin=0, vmax=1, interpolation="nearest")
+    wet = np.ma.masked_where(h <= 0, h)
+    depth_map = ax_map.imshow(wet.T, origin="lower", extent=extent, interpolation="nearest",
+                              cmap=LinearSegmentedColormap.from_list("depth", [(0.85, 0.93, 1.0), WATER, (0.05, 0.2, 0.5)]))
+    if np.ptp(Z) > 0:
+        ax_map.contour(xs, ys, Z.T, levels=8, colors="0.3", linewidths=0.6)
+    ax_map.axhline(ys[row], color="k", ls=":", lw=0.8)
+    fig.colorbar(depth_map, ax=ax_map, label="h", shrink=0.8)
+    ax_map.set_xlabel("x")
+    ax_map.set_ylabel("y")
+    t = state.get("t")
+    ax_map.set_title(f"{title}{' ' if title else ''}t = {t:.4g}" if t is not None else title, fontsize=10)
+    Z_row, h_row = Z[:, row], h[:, row]
+    low = Z_row.min() - 0.05 * max(np.ptp(Z_row + h_row), 1e-12)
+    ax_cut.fill_between(xs, low, Z_row, color=GROUND, lw=0)
+    ax_cut.fill_between(xs, Z_row, np.where(h_row > 0, Z_row + h_row, Z_row), color=WATER, lw=0)
+    ax_cut.plot(xs, np.where(h_row > 0, Z_row + h_row, np.nan), color="k", lw=0.8)
+    ax_cut.set_xlim(extent[0], extent[1])
+    ax_cut.set_xlabel("x")
+    ax_cut.set_ylabel(f"H, Z at y = {ys[row]:.3g}")
+    return fig
+
+
+def save_plane_figure(state, path, **kwargs) -> Path:
+    """``plane_figure`` written to ``path`` (PNG, whole or not at all: a temporary file in
+    the same folder, then renamed)."""
+    path = Path(path)
+    fig = plane_figure(state, **kwargs)
+    fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent or ".")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
