@@ -124,7 +124,8 @@ def test_a_dam_break_at_any_angle_to_the_lattice_has_the_same_error():
     (dict(n=(20, 3)), "along y: n must be in"),
     (dict(domain=((0, 1), (2, 1))), "along y: domain"),
     (dict(bc={"left": "periodic"}), "left and right must both be periodic"),
-    (dict(bc={"top": "transmissive"}), "bc\\['top'\\] must be one of"),
+    (dict(bc={"top": "sideways"}), "bc \\(top\\) must be"),
+    (dict(bc={"top": {"discharge": [(0, 1), (1, 2)]}}), "time series are not built in the plane"),
     (dict(bc={"north": "wall"}), "unknown side 'north'"),
     (dict(h0=-1.0), "h0 must be >= 0"),
     (dict(topography=np.zeros((3, 3))), "topography must be a number"),
@@ -253,3 +254,43 @@ def test_the_plane_picture_shows_water_where_it_is_wet(tmp_path):
     blue = (img[..., 2] > img[..., 0] + 0.15)
     assert ground.mean() > 0.05 and blue.mean() > 0.05
     assert list(tmp_path.iterdir()) == [path]
+
+
+def test_open_sides_of_a_y_invariant_channel_give_the_1d_bits_and_book_the_water():
+    """A discharge in on the left, a height out on the right, walls at the bottom and top, at
+    order 1 and a fixed dt: every row the bits of the 1D ``Simulation`` with those ends (the
+    1D characteristic rule on the edge particle), the inflow booked as the 1D run books it."""
+    bed = lambda x: 0.3 * np.exp(-(x - 6.0) ** 2)                      # noqa: E731
+    kw = dict(order=1, integrator="ssprk2", balance="rest", dt=0.004)
+    ends = ({"discharge": 0.5}, {"height": 0.8})
+    plane = Simulation2D(((0.0, 10.0), (0.0, 1.0)), (200, 6), topography=lambda x, y: bed(x),
+                         h0=lambda x, y: np.maximum(0.8 - bed(x), 0.0),
+                         bc={"left": ends[0], "right": ends[1]}, **kw).run(2.0)
+    line = sphsw_ti.Simulation((0.0, 10.0), 200, topography=bed, bc=ends,
+                               h0=lambda x: np.maximum(0.8 - bed(x), 0.0), **kw).run(2.0)
+    for j in range(6):
+        assert np.array_equal(plane.state()["h"][:, j], line.state()["h"])
+    booked, booked_1d = plane.mass_balance(), line.mass_balance()
+    assert abs(booked["inflow_left"] - booked_1d["inflow_by_side"]["left"]) <= 1e-14
+    assert abs(booked["residual"]) <= 1e-14 * booked["now"]
+
+
+@pytest.mark.heavy
+def test_open_sides_keep_a_lake_at_rest_and_close_the_mass_balance():
+    """Transmissive sides all round a lake with an island (order 2, 1000 steps): at rest to
+    round-off; a dam break out through every kind of open side: the water that left and
+    entered booked to round-off."""
+    rng = np.random.default_rng(5)
+    Z = rng.uniform(0.0, 0.5, (30, 22))
+    Z[10:15, 8:12] = 1.3
+    lake = Simulation2D(DOMAIN, (30, 22), topography=Z, h0=np.maximum(1.0 - Z, 0.0),
+                        bc="transmissive").run(1e9, max_steps=1000)
+    assert_at_rest(lake, Z, 1.0)
+    sim = Simulation2D(((-1.0, 1.0), (-1.0, 1.0)), (60, 60),
+                       h0=lambda x, y: np.where(x ** 2 + y ** 2 < 0.2, 1.0, 0.2),
+                       bc={"left": "transmissive", "right": {"height": 0.2},
+                           "bottom": {"discharge": 0.1}, "top": "transmissive"}).run(0.6)
+    booked = sim.mass_balance()
+    assert booked["inflow_bottom"] > 0.05 and booked["inflow_left"] < -0.05
+    assert booked["inflow_right"] < -0.05 and booked["inflow_top"] < -0.05
+    assert abs(booked["residual"]) <= 1e-14 * booked["initial"]

@@ -2,7 +2,9 @@
 
 The scheme is the 1D rest balance along each axis (``plane.solver``): first or second order
 (MUSCL along the pair), HLL or Rusanov, Euler / SSP-RK2 / SSP-RK3, walls or periodic sides.
-Not yet: the moving and auto balances, MUSCL–Hancock, open sides, sources, irregular particles.
+Sides: walls, periodic, or open by the 1D characteristic rules (``transmissive``, a
+discharge, a height, constants). Not yet: the moving and auto balances, MUSCL–Hancock, time
+series at the sides, sources, irregular particles.
 """
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import math
 import numpy as np
 import taichi as ti
 
+from ..boundaries.specs import PERIODIC, WALL, _parse_side
 from ..run.scene import merge_options
 from ..run.solver import Choices
 from ..runtime import backend
@@ -20,7 +23,6 @@ from ..validation import finite_number, shown
 from .lattice import SIDES_2D, PlaneLattice
 from .solver import PlaneFields, PlaneSolver
 
-BC_KINDS = ("wall", "periodic")
 DIAGONAL = 0.0      # the share of the diagonal pairs in the gradient (pair_directions)
 
 
@@ -46,24 +48,28 @@ def pair_directions(lattice, diagonal) -> tuple:
 
 
 def _sides(bc) -> dict:
-    """``bc``: one kind for every side, or a dict ``{left, right, bottom, top}`` (missing sides:
-    walls); periodic sides come in pairs."""
-    if isinstance(bc, str):
+    """``bc``: one spec for every side, or a dict ``{left, right, bottom, top}`` (missing sides:
+    walls) -> ``{side: BoundarySpec}``. A side is ``"wall"``, ``"periodic"`` (in pairs),
+    ``"transmissive"``, ``{"discharge": q}``, ``{"height": h}`` or both (constants; ``q`` per
+    unit width along +x on the left and right sides, +y on the bottom and top)."""
+    if isinstance(bc, str) or (isinstance(bc, dict) and bc
+                               and set(bc) <= {"discharge", "height"}):
         bc = {side: bc for side in SIDES_2D}
     if not isinstance(bc, dict):
-        raise ValueError(f"bc must be 'wall', 'periodic' or a dict of {list(SIDES_2D)}, got {shown(bc)}")
+        raise ValueError(f"bc must be a side spec or a dict of {list(SIDES_2D)}, got {shown(bc)}")
     unknown = sorted(set(bc) - set(SIDES_2D), key=str)
     if unknown:
         raise ValueError(f"bc: unknown side {unknown[0]!r}; allowed: {list(SIDES_2D)}")
-    out = {side: bc.get(side, "wall") for side in SIDES_2D}
-    for side, kind in out.items():
-        if kind not in BC_KINDS:
-            raise ValueError(f"bc[{side!r}] must be one of {list(BC_KINDS)} in the plane (open "
-                             f"sides are not built yet), got {shown(kind)}")
+    out = {}
+    for side in SIDES_2D:
+        spec, series = _parse_side(bc.get(side, "wall"), side)
+        if series:
+            raise ValueError(f"bc[{side!r}]: time series are not built in the plane yet; give "
+                             f"constant values")
+        out[side] = spec
     for a, b in (("left", "right"), ("bottom", "top")):
-        if (out[a] == "periodic") != (out[b] == "periodic"):
-            raise ValueError(f"bc: {a} and {b} must both be periodic or neither, got "
-                             f"{out[a]!r} and {out[b]!r}")
+        if (out[a].kind == PERIODIC) != (out[b].kind == PERIODIC):
+            raise ValueError(f"bc: {a} and {b} must both be periodic or neither")
     return out
 
 
@@ -91,8 +97,8 @@ class Simulation2D:
     """A scene on ``domain = ((x0, x1), (y0, y1))`` with ``n = (nx, ny)`` particles.
 
     ``topography``, ``h0``, ``hu0``, ``hv0``: a number, a callable of ``(x, y)`` or an
-    ``(nx, ny)`` array; ``bc``: ``"wall"``, ``"periodic"`` or ``{"left", "right", "bottom",
-    "top"}``; solver options as for ``Simulation`` (``Options``: ``order``, ``flux``,
+    ``(nx, ny)`` array; ``bc``: one side spec or ``{"left", "right", "bottom", "top"}``
+    (``_sides``); solver options as for ``Simulation`` (``Options``: ``order``, ``flux``,
     ``limiter``, ``integrator``, ``cfl``, ``dt``, ``banks``, ``kappa``, ``g``, ``dtype``...;
     ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here);
     ``diagonal``: the diagonal pairs' share of the gradient (``pair_directions``; 0: the
@@ -134,9 +140,8 @@ class Simulation2D:
                              integrator=integrator, assembly="particle", reach=K, bc=(),
                              flat=False, wet=False, fixed_step=options.dt is not None)
         directions, coef = pair_directions(lattice, self.diagonal)
-        periodic = (self.bc["left"] == "periodic", self.bc["bottom"] == "periodic")
-        self._solver = PlaneSolver(fld, choices, periodic, directions,
-                                   choices.bound_sum([1.0]))
+        self._solver = PlaneSolver(fld, choices, [self.bc[side] for side in SIDES_2D],
+                                   directions, choices.bound_sum([1.0]))
         fld.coef.from_numpy(np.array(coef, dtype=np.float64))
         eps = float(np.finfo(self._np_real).eps)
         for name, value in {**depth_thresholds(h_scale, real),
@@ -146,31 +151,44 @@ class Simulation2D:
         self.reset()
 
     # ------------------------------------------------------------------ state
-    def _padded(self, arr, periodic_x, periodic_y, mirror_sign=(1.0, 1.0)):
-        """``arr`` (nx, ny) with ``G`` ghosts a side: mirrored at walls (times ``mirror_sign``
-        per axis), wrapped on periodic axes; corners as the axes give them."""
+    def _padded(self, arr, sign=(1.0, 1.0)):
+        """``arr`` (nx, ny) with ``G`` ghosts a side: mirrored at walls (times ``sign`` per axis),
+        wrapped on periodic axes, the edge's values at open sides; corners as the axes give
+        them (x first)."""
         G = self._fields.G
-        modes = ["wrap" if periodic_x else "symmetric", "wrap" if periodic_y else "symmetric"]
-        out = np.pad(arr, ((G, G), (0, 0)), mode=modes[0])
-        if not periodic_x and mirror_sign[0] != 1.0:
-            out[:G] *= mirror_sign[0]
-            out[-G:] *= mirror_sign[0]
-        out = np.pad(out, ((0, 0), (G, G)), mode=modes[1])
-        if not periodic_y and mirror_sign[1] != 1.0:
-            out[:, :G] *= mirror_sign[1]
-            out[:, -G:] *= mirror_sign[1]
+        out = np.asarray(arr, dtype=np.float64)
+        for axis, (lo, hi) in enumerate((("left", "right"), ("bottom", "top"))):
+            out = np.moveaxis(out, axis, 0)
+            parts = []
+            for side, block in ((lo, out[:G][::-1]), (hi, out[-G:][::-1])):
+                kind = self.bc[side].kind
+                if kind == PERIODIC:
+                    block = out[-G:] if side == lo else out[:G]
+                elif kind == WALL:
+                    block = sign[axis] * block
+                else:
+                    block = np.repeat(out[:1] if side == lo else out[-1:], G, axis=0)
+                parts.append(block)
+            out = np.moveaxis(np.concatenate([parts[0], out, parts[1]]), 0, axis)
         return out.astype(self._np_real)
 
     def reset(self):
         """Back to the initial state at ``t = 0``."""
         Z, h, hu, hv = self._initial
-        px, py = self.bc["left"] == "periodic", self.bc["bottom"] == "periodic"
         fld = self._fields
-        fld.Z.from_numpy(self._padded(Z - self.z_datum, px, py))
-        fld.h.from_numpy(self._padded(h, px, py))
-        fld.hu.from_numpy(self._padded(hu, px, py, (-1.0, 1.0)))
-        fld.hv.from_numpy(self._padded(hv, px, py, (1.0, -1.0)))
+        fld.Z.from_numpy(self._padded(Z - self.z_datum))
+        fld.h.from_numpy(self._padded(h))
+        fld.hu.from_numpy(self._padded(hu, (-1.0, 1.0)))
+        fld.hv.from_numpy(self._padded(hv, (1.0, -1.0)))
         fld.clipped[None] = 0.0
+        far_h, far_q = np.zeros(fld.far_h.shape), np.zeros(fld.far_q.shape)
+        for s, (edge_h, edge_q) in enumerate(((h[0], hu[0]), (h[-1], hu[-1]),
+                                               (h[:, 0], hv[:, 0]), (h[:, -1], hv[:, -1]))):
+            far_h[s, :edge_h.size], far_q[s, :edge_q.size] = edge_h, edge_q
+        fld.far_h.from_numpy(far_h.astype(self._np_real))
+        fld.far_q.from_numpy(far_q.astype(self._np_real))
+        for name in ("inflow_rate", "inflow_step", "inflow_total"):
+            getattr(fld, name).from_numpy(np.zeros(4))
         self.t, self.steps = 0.0, 0
         self.initial_mass = self.mass()
 
@@ -192,12 +210,16 @@ class Simulation2D:
         return math.fsum(self._interior(self._fields.h).ravel()) * self.dx * self.dy
 
     def mass_balance(self) -> dict:
-        """``initial``, ``now``, ``clipped`` (negative round-off depths set to 0) and the
-        ``residual`` ``now - initial - clipped``."""
+        """``initial``, ``now``, the net ``inflow_<side>`` through each open side, ``clipped``
+        (negative round-off depths set to 0) and the ``residual`` ``now - initial - inflows -
+        clipped``."""
         now = self.mass()
-        clipped = float(self._fields.clipped[None]) * self.dx * self.dy
-        return {"initial": self.initial_mass, "now": now, "clipped": clipped,
-                "residual": now - self.initial_mass - clipped}
+        cell = self.dx * self.dy
+        clipped = float(self._fields.clipped[None]) * cell
+        inflow = {f"inflow_{side}": float(v) * cell
+                  for side, v in zip(SIDES_2D, self._fields.inflow_total.to_numpy())}
+        return {"initial": self.initial_mass, "now": now, **inflow, "clipped": clipped,
+                "residual": now - self.initial_mass - sum(inflow.values()) - clipped}
 
     def dt_bound(self) -> float:
         """The largest first-order positive step for the current state."""
@@ -227,6 +249,8 @@ class Simulation2D:
                     solver.fill_ghosts()
                 solver.rates()
                 solver.stage(dt, a)
+                solver.book(dt, a)
+            solver.commit()
             self.t = self.t + dt if self.t + dt < t_end else float(t_end)
             self.steps += 1
             done += 1

@@ -15,6 +15,8 @@ pair term is the same for both members, so the mass is conserved to round-off
 """
 import taichi as ti
 
+from ..boundaries.ghosts import open_ghost
+from ..boundaries.specs import OPEN, PERIODIC, WALL
 from ..scheme.rest import RestBalance
 
 AXIS_X = (1, 0, 1, 1.0, 0.0)      # (di, dj, k, n_x, n_y): the first pair along x
@@ -39,6 +41,12 @@ class PlaneFields:
             setattr(self, name, f)
         self.coef = ti.field(ti.f64)             # per pair direction (PlaneSolver.directions)
         fb.dense(ti.i, directions).place(self.coef)
+        # per side (left, right, bottom, top): the far field of a transmissive side along it
+        # (its initial edge state: depth, normal discharge) and the booked water through it
+        self.far_h, self.far_q = ti.field(real), ti.field(real)
+        fb.dense(ti.ij, (4, max(nx, ny))).place(self.far_h, self.far_q)
+        self.inflow_rate, self.inflow_step, self.inflow_total = (ti.field(ti.f64) for _ in range(3))
+        fb.dense(ti.i, 4).place(self.inflow_rate, self.inflow_step, self.inflow_total)
         for name, dtype in (("shore_depth", real), ("dry_eps2", real), ("xbar_tol", real),
                             ("lam", real), ("clipped", ti.f64)):
             setattr(self, name, ti.field(dtype))
@@ -49,18 +57,22 @@ class PlaneFields:
 @ti.data_oriented
 class PlaneSolver:
     """The kernels of one scene: ``fill_ghosts``, ``rates``, ``stage(dt, a)`` (``u = u0 + (1 - a)
-    (u + dt L(u) - u0)``), ``save`` (``u0 = u``) and ``speed`` (the step bound's ``lambda``).
-    ``periodic = (along x, along y)``; the other sides are walls (mirror ghosts, normal
-    discharge reversed)."""
+    (u + dt L(u) - u0)``), ``save`` (``u0 = u``), ``book`` and ``commit`` (the water through
+    open sides) and ``speed`` (the step bound's ``lambda``). ``specs``: the sides' 1D
+    ``BoundarySpec`` (left, right, bottom, top): walls (mirror ghosts, normal discharge
+    reversed), periodic, or open (the 1D characteristic rule ``boundaries.ghosts.open_ghost``
+    on the edge particle's normal state, the tangential velocity kept, flat ghosts)."""
 
-    def __init__(self, fields, choices, periodic, directions, bound_factor):
+    def __init__(self, fields, choices, specs, directions, bound_factor):
         self.fields = fields
         self.scheme = RestBalance(choices, fields)
         self.real = fields.real
         self.order = int(choices.order)
         self.G = fields.G
         self.nx, self.ny = fields.shape
-        self.periodic = tuple(bool(p) for p in periodic)
+        self.kinds = tuple(int(spec.kind) for spec in specs)
+        self.values = tuple((float(spec.q), float(spec.h)) for spec in specs)
+        self.open = tuple(kind in OPEN for kind in self.kinds)
         # the pairs (i, j) -> (i + k di, j + k dj): (di, dj, k, n_x, n_y), their c in fields.coef
         self.directions = tuple(directions)
         self.bound_factor = float(bound_factor)        # order 2 (not predicted): 2
@@ -146,6 +158,7 @@ class PlaneSolver:
                 ahead, t_ahead = self._pair(d, i, j)
                 behind, t_behind = self._pair(d, i - di * k, j - dj * k)
                 rate_h -= c * (ahead.mass - behind.mass)
+                self._book_crossing(d, i, j, c, ahead, behind)
                 if ti.static(n_x != 0.0):       # t = (-n_y, n_x)
                     sums_x = self.scheme.accumulate(sums_x, self._times(c, n_x), ahead, behind)
                     tan_y += self._times(c, n_x) * (t_ahead - t_behind)
@@ -157,6 +170,22 @@ class PlaneSolver:
             f.rh[i, j] = rate_h
             f.rhu[i, j] = rate_hu - tan_x
             f.rhv[i, j] = rate_hv - tan_y
+
+    @ti.func
+    def _book_crossing(self, d: ti.template(), i, j, c, ahead, behind):
+        """Into ``inflow_rate``: ``c`` times the mass flux of the pairs that cross an open side
+        (inward positive), the same values the rates use (axis pairs)."""
+        di, dj, k = ti.static(d[0], d[1], d[2])
+        for axis in ti.static(range(2)):
+            if ti.static((di, dj)[axis] == 1 and (di, dj)[1 - axis] == 0):
+                at = (i, j)[axis]
+                n = ti.static((self.nx, self.ny)[axis])
+                if ti.static(self.open[2 * axis]):
+                    if at - k < 0:
+                        ti.atomic_add(self.fields.inflow_rate[2 * axis], ti.cast(c * behind.mass, ti.f64))
+                if ti.static(self.open[2 * axis + 1]):
+                    if at + k >= n:
+                        ti.atomic_add(self.fields.inflow_rate[2 * axis + 1], -ti.cast(c * ahead.mass, ti.f64))
 
     @ti.func
     def _times(self, c, factor: ti.template()):
@@ -182,15 +211,43 @@ class PlaneSolver:
         across = ti.static((0, self.ny) if axis == 0 else (-G, self.nx + G))
         normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
         for c, m in ti.ndrange(across, G):
-            src_lo, src_hi, sign = m, n - 1 - m, -1.0
-            if ti.static(self.periodic[axis]):
-                src_lo, src_hi, sign = n - 1 - m, m, 1.0
             for end in ti.static(range(2)):
+                kind = ti.static(self.kinds[2 * axis + end])
                 ghost = self._index(axis, -1 - m if end == 0 else n + m, c)
-                src = self._index(axis, src_lo if end == 0 else src_hi, c)
-                f.h[ghost] = f.h[src]
-                normal[ghost] = sign * normal[src]
-                tangent[ghost] = tangent[src]
+                if ti.static(kind == WALL or kind == PERIODIC):
+                    src_at = m if end == 0 else n - 1 - m
+                    sign = -1.0
+                    if ti.static(kind == PERIODIC):
+                        src_at, sign = (n - 1 - m if end == 0 else m), 1.0
+                    src = self._index(axis, src_at, c)
+                    f.h[ghost] = f.h[src]
+                    normal[ghost] = sign * normal[src]
+                    tangent[ghost] = tangent[src]
+                else:
+                    self._open_ghost(axis, end, ghost, c)
+
+    @ti.func
+    def _open_ghost(self, axis: ti.template(), end: ti.template(), ghost, c):
+        """A ghost of an open side: the 1D rule on the edge particle's depth and normal
+        discharge (``open_ghost``; far field ``far_h``, ``far_q``), the edge's tangential
+        velocity times the ghost's depth."""
+        f = self.fields
+        n = ti.static(self.nx if axis == 0 else self.ny)
+        normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
+        side = ti.static(2 * axis + end)
+        along = ti.min(ti.max(c, 0), ti.static((self.ny if axis == 0 else self.nx) - 1))
+        edge = self._index(axis, 0 if end == 0 else n - 1, along)
+        h_e = f.h[edge]
+        g = self.real(self.scheme.g_value)
+        zero = h_e * 0
+        kind, q, h_b = ti.static(self.kinds[side], self.values[side][0], self.values[side][1])
+        h_g, q_g, _, _ = open_ghost(kind, ti.static(-1 if end == 0 else 1), h_e, normal[edge],
+                                    self.real(q), self.real(h_b),
+                                    f.far_h[side, along], f.far_q[side, along], g,
+                                    self.real(self.scheme.shore_depth), zero)
+        f.h[ghost] = h_g
+        normal[ghost] = q_g
+        tangent[ghost] = h_g * self.scheme.velocity(h_e, tangent[edge])
 
     @ti.func
     def _index(self, axis: ti.template(), along, across):
@@ -199,6 +256,23 @@ class PlaneSolver:
         if ti.static(axis == 1):
             out = ti.Vector([across, along])
         return out
+
+    @ti.kernel
+    def book(self, dt: ti.f64, a: ti.f64):
+        """After a stage: the step's booked inflow per side ``B = (1 - a)(B + dt R)`` (the
+        stage's blend, so ``sum h`` moves by ``B``), and the rates cleared for the next."""
+        f = self.fields
+        for s in range(4):
+            f.inflow_step[s] = (1.0 - a) * (f.inflow_step[s] + dt * f.inflow_rate[s])
+            f.inflow_rate[s] = 0.0
+
+    @ti.kernel
+    def commit(self):
+        """An accepted step: its booked inflow into the sides' totals."""
+        f = self.fields
+        for s in range(4):
+            f.inflow_total[s] += f.inflow_step[s]
+            f.inflow_step[s] = 0.0
 
     @ti.kernel
     def save(self):
@@ -234,7 +308,7 @@ class PlaneSolver:
         over the pair directions)."""
         f = self.fields
         lam = ti.cast(0.0, ti.f64)
-        for i, j in ti.ndrange(self.nx, self.ny):
+        for i, j in ti.ndrange((-1, self.nx + 1), (-1, self.ny + 1)):
             h = f.h[i, j]
             c = ti.sqrt(self.real(self.scheme.g_value) * (h + f.Z[i, j]))
             total = ti.cast(0.0, ti.f64)
