@@ -139,10 +139,8 @@ def frames_begun(folder):
 def test_a_terminated_run_with_frames_leaves_nothing(tmp_path, sig):
     """SIGTERM (before: ``out/.stoker_frames.*/`` left), SIGINT and SIGHUP during a run that
     writes frames: exit 128 + signal (130 for Ctrl-C), one line, no folder, no frame."""
-    # t_end 30 (ten times the case's): the run outlasts the poll for its first frame on a
-    # loaded machine
-    rc, out, err, _, _ = measured(["run", "stoker", "--n", "20000", "--t-end", "30",
-                                   "--frames", "20", "--no-progress", "--out", "o"], tmp_path,
+    rc, out, err, _, _ = measured(["run", "stoker", "--n", "20000", "--frames", "20",
+                                   "--no-progress", "--out", "o"], tmp_path,
                                   signal_when=frames_begun, sig=sig)
     assert rc == 128 + sig, err
     assert err.splitlines()[-1] in ("sphsw: interrupted", f"sphsw: terminated ({sig.name})")
