@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+from processes import default_signals
 
 from sphsw_ti import cases
 from sphsw_ti.cli import commands as cli
@@ -124,7 +125,7 @@ def test_ctrl_c_prints_one_line_and_exit_130(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "sphsw_ti.cli", "run", "stoker", "--n", "50000",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=ENV, cwd=tmp_path)
+                            text=True, env=ENV, cwd=tmp_path, preexec_fn=default_signals)
     time.sleep(6)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)

@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from processes import default_signals
 
 from sphsw_ti.cli import commands as cli
 from sphsw_ti.io import budget
@@ -42,7 +43,8 @@ def measured(args, tmp_path, *, timeout=300, signal_when=None, sig=signal.SIGINT
     with open(out, "w") as fo, open(err, "w") as fe:
         start = time.perf_counter()
         proc = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(rss), *args], stdout=fo,
-                                stderr=fe, cwd=tmp_path, env=env or ENV)
+                                stderr=fe, cwd=tmp_path, env=env or ENV,
+                                preexec_fn=default_signals)
         sent = False
         while proc.poll() is None:
             elapsed = time.perf_counter() - start
