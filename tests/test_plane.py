@@ -133,6 +133,7 @@ def test_a_dam_break_at_any_angle_to_the_lattice_has_the_same_error():
     (dict(balance="moving"), "balance='moving' is not built in the plane yet"),
     (dict(integrator="hancock"), "integrator='hancock' is not built in the plane yet"),
     (dict(diagonal=1.0), "diagonal must be <= 0.9"),
+    (dict(n=(10 ** 8, 10 ** 8)), "n=\\(100000000, 100000000\\) needs about"),
 ])
 def test_bad_input_is_refused_by_name(kwargs, words):
     args = dict(domain=((0.0, 1.0), (0.0, 1.0)), n=(20, 20))
@@ -294,3 +295,17 @@ def test_open_sides_keep_a_lake_at_rest_and_close_the_mass_balance():
     assert booked["inflow_bottom"] > 0.05 and booked["inflow_left"] < -0.05
     assert booked["inflow_right"] < -0.05 and booked["inflow_top"] < -0.05
     assert abs(booked["residual"]) <= 1e-14 * booked["initial"]
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(t_end=float("inf")), "t_end must be a finite number"),
+    (dict(t_end=-1.0), "t_end must be >= 0"),
+    (dict(t_end=1.0, max_steps="3"), "max_steps must be"),
+    (dict(t_end=1.0, max_steps=-2), "max_steps must be"),
+])
+def test_bad_run_arguments_are_refused_by_name(kwargs, words):
+    sim = Simulation2D(((0.0, 1.0), (0.0, 1.0)), (8, 8))
+    with pytest.raises(ValueError, match=words):
+        sim.run(kwargs.pop("t_end"), **kwargs)
+    assert sim.run(0.0).steps == 0
+

@@ -16,10 +16,10 @@ import taichi as ti
 from ..boundaries.specs import PERIODIC, WALL, _parse_side
 from ..run.scene import merge_options
 from ..run.solver import Choices
-from ..runtime import backend
+from ..runtime import backend, memory
 from ..scheme.base import depth_thresholds
 from ..stepping.integrators import STAGE_WEIGHTS
-from ..validation import finite_number, shown
+from ..validation import finite_number, integer, shown
 from .lattice import SIDES_2D, PlaneLattice
 from .solver import PlaneFields, PlaneSolver
 
@@ -119,6 +119,8 @@ class Simulation2D:
         self.diagonal = finite_number("diagonal", diagonal, low=0.0, low_open=False, high=0.9)
         self.lattice, self.options, self.integrator = lattice, options, integrator
         self.bc = _sides(bc)
+        nx, ny = lattice.shape
+        memory.check_fits(f"n=({nx}, {ny})", nx * ny * memory.PLANE_PARTICLE_BYTES, hint="n")
         X, Y = lattice.grid()
         self.x, self.y = X, Y
         Z = _profile("topography", topography, X, Y)
@@ -230,7 +232,9 @@ class Simulation2D:
     # ------------------------------------------------------------------ running
     def run(self, t_end, *, max_steps=None):
         """Advance to ``t_end`` (landing on it), or ``max_steps`` steps; returns ``self``."""
-        t_end = finite_number("t_end", t_end, low=0.0)
+        t_end = finite_number("t_end", t_end, low=0.0, low_open=False)
+        if max_steps is not None:
+            max_steps = integer("max_steps", max_steps, low=0)
         solver, weights = self._solver, self._weights
         given = self.options.dt
         done = 0

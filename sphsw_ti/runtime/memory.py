@@ -13,6 +13,7 @@ import os
 
 PARTICLE_BYTES = 224             # per particle, with one output time (190 measured)
 MEMBER_PARTICLE_BYTES = 128      # per particle and member of an Ensemble (116 measured)
+PLANE_PARTICLE_BYTES = 240       # per particle of a Simulation2D, with a state() (196 measured)
 
 
 def available() -> float:
