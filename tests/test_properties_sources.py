@@ -103,6 +103,7 @@ def test_draining_infiltration_is_finite_positive_and_specialize_gives_the_same_
     assert drained >= 2         # the family holds scenes drained (nearly) dry, not only thinned
 
 
+@pytest.mark.heavy        # 14-55 s each: a solver per seeded scene and integrator
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_rain_booked_is_the_table_integral_and_the_mass_balance_closes(integrator):
     rng = np.random.default_rng(2510 + INTEGRATORS.index(integrator))

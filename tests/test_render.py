@@ -53,6 +53,7 @@ def test_water_colour_exactly_over_wet_particles(renderers, thacker, backend):
     check_water_over_wet(renderers[backend], thacker)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_irregular_particles_are_drawn_at_their_positions(ggui, backend):
     """Thacker's bowl on particles four times as dense at the left end as at the right: the
