@@ -309,3 +309,49 @@ def test_bad_run_arguments_are_refused_by_name(kwargs, words):
         sim.run(kwargs.pop("t_end"), **kwargs)
     assert sim.run(0.0).steps == 0
 
+
+
+def random_plane_scene(seed):
+    """A seeded random scene: a rough bed, depths from films to deep water with dry patches,
+    random velocities, random sides of every kind, a random order, integrator and flux."""
+    rng = np.random.default_rng(seed)
+    nx, ny = (int(v) for v in rng.integers(8, 30, 2))
+    Z = rng.uniform(0, 1, (nx, ny)) * rng.choice([0.1, 1.0, 3.0])
+    h = np.maximum(rng.uniform(-0.5, 1.5, (nx, ny)), 0) * rng.choice([1e-6, 1e-2, 1.0, 5.0])
+    hu, hv = rng.normal(0, 2, (2, nx, ny)) * h
+    sides = ["wall", "transmissive", {"height": 0.5}, {"discharge": 0.3},
+             {"discharge": -0.2, "height": 0.4}]
+    bc = {s: sides[rng.integers(len(sides))] for s in ("left", "right", "bottom", "top")}
+    if rng.random() < 0.3:
+        bc["left"] = bc["right"] = "periodic"
+    order = int(rng.integers(1, 3))
+    integrator = str(rng.choice(["euler", "ssprk2", "ssprk3"]))
+    if order == 2 and integrator == "euler":
+        integrator = "ssprk2"
+    domain = ((0, rng.uniform(0.5, 5)), (0, rng.uniform(0.5, 5)))
+    return dict(domain=domain, n=(nx, ny), topography=Z, h0=h, hu0=hu, hv0=hv, bc=bc,
+                order=order, integrator=integrator, flux=str(rng.choice(["hll", "rusanov"])))
+
+
+def assert_sane_after(scene, steps=300):
+    sim = Simulation2D(scene.pop("domain"), scene.pop("n"), **scene)
+    sim.run(1e9, max_steps=steps)
+    st, booked = sim.state(), sim.mass_balance()
+    assert np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"])) and np.all(np.isfinite(st["hv"]))
+    assert st["h"].min() >= 0.0
+    assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
+    return booked
+
+
+def test_water_clipped_in_an_early_stage_is_booked_with_its_share():
+    """Seed 10 of the random family (SSP-RK3, order 2, thin water over a rough bed): negative
+    depths clipped at the first stages are booked times their share of the step's end state
+    (``integrators.clip_weights``); booked in full, the residual was 4.5e-7."""
+    booked = assert_sane_after(random_plane_scene(10))
+    assert booked["clipped"] > 1e-7
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("seed", range(12))
+def test_random_scenes_stay_finite_positive_and_closed(seed):
+    assert_sane_after(random_plane_scene(seed))

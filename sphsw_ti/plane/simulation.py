@@ -18,7 +18,7 @@ from ..run.scene import merge_options
 from ..run.solver import Choices
 from ..runtime import backend, memory
 from ..scheme.base import depth_thresholds
-from ..stepping.integrators import STAGE_WEIGHTS
+from ..stepping.integrators import STAGE_WEIGHTS, clip_weights
 from ..validation import finite_number, integer, shown
 from .lattice import SIDES_2D, PlaneLattice
 from .solver import PlaneFields, PlaneSolver
@@ -150,6 +150,7 @@ class Simulation2D:
                             "xbar_tol": 64.0 * eps * sum(coef)}.items():
             getattr(fld, name)[None] = value
         self._weights = STAGE_WEIGHTS[integrator]
+        self._clip_weights = clip_weights(self._weights)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -248,11 +249,11 @@ class Simulation2D:
                 dt = t_end - self.t          # nothing moves: no water, no bed
             dt = min(dt, t_end - self.t)
             solver.save()
-            for s, a in enumerate(weights):
+            for s, (a, clip) in enumerate(zip(weights, self._clip_weights)):
                 if s:
                     solver.fill_ghosts()
                 solver.rates()
-                solver.stage(dt, a)
+                solver.stage(dt, a, clip)
                 solver.book(dt, a)
             solver.commit()
             self.t = self.t + dt if self.t + dt < t_end else float(t_end)

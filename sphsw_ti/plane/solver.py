@@ -281,9 +281,10 @@ class PlaneSolver:
             f.h0[i, j], f.hu0[i, j], f.hv0[i, j] = f.h[i, j], f.hu[i, j], f.hv[i, j]
 
     @ti.kernel
-    def stage(self, dt: ti.f64, a: ti.f64):
+    def stage(self, dt: ti.f64, a: ti.f64, clip_weight: ti.f64):
         """``u = u0 + (1 - a)(u + dt L(u) - u0)`` (``a = 0``: ``u + dt L(u)``); a negative depth
-        (round-off) is clipped to 0 with its discharges and booked in ``clipped``."""
+        is clipped to 0 with its discharges and booked in ``clipped`` times ``clip_weight``, the
+        stage's share of the step's end state (``integrators.clip_weights``)."""
         f = self.fields
         step = self.real(dt)
         keep = self.real(1.0 - a)
@@ -297,7 +298,7 @@ class PlaneSolver:
                 hv = f.hv0[i, j] + keep * (hv - f.hv0[i, j])
             if h <= 0.0:
                 if h < 0.0:
-                    ti.atomic_add(f.clipped[None], -ti.cast(h, ti.f64))
+                    ti.atomic_add(f.clipped[None], -clip_weight * ti.cast(h, ti.f64))
                 h, hu, hv = self.real(0.0), self.real(0.0), self.real(0.0)
             f.h[i, j], f.hu[i, j], f.hv[i, j] = h, hu, hv
 

@@ -34,3 +34,10 @@ def stage_times(weights) -> tuple:
     return tuple(c)
 
 
+def clip_weights(weights) -> tuple:
+    """The share of stage ``s``'s state in the step's end state, ``prod_{r > s} (1 - a_r)``:
+    the weight of the water a clip at stage ``s`` adds (the blend is linear)."""
+    out = [1.0] * len(weights)
+    for s in range(len(weights) - 2, -1, -1):
+        out[s] = out[s + 1] * (1.0 - weights[s + 1])
+    return tuple(out)

@@ -20,7 +20,7 @@ from ..assembly import ParticleAssembly
 from ..boundaries.booking import Booking
 from ..runtime.fields import SceneValue
 from .control import StepControl
-from .integrators import stage_times
+from .integrators import clip_weights, stage_times
 from .update import StageUpdate
 
 
@@ -53,11 +53,8 @@ class Stepper:
                                    has_series=ghosts.has_series, predicted=self.predicted)
         # each stage's input time, as a fraction of dt
         self.stage_times = list(stage_times(self.stage_weights))
-        # the share of stage s's state in the step's end state, prod_{r > s} (1 - a_r): the
-        # weight of the water its clip adds (integrators.py's blend is linear)
-        self.clip_weights = [1.0] * len(self.stage_weights)
-        for s in range(len(self.stage_weights) - 2, -1, -1):
-            self.clip_weights[s] = self.clip_weights[s + 1] * (1.0 - self.stage_weights[s + 1])
+        # the share of stage s's state in the step's end state: the weight of its clip
+        self.clip_weights = list(clip_weights(self.stage_weights))
         if self.predicted:
             # MUSCL–Hancock's pairs read states at t + dt/2: an open end's ghosts are its
             # boundary state then, not predicted (a wall's or a period's mirror the predicted
