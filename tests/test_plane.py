@@ -311,9 +311,10 @@ def test_bad_run_arguments_are_refused_by_name(kwargs, words):
 
 
 
-def random_plane_scene(seed):
+def random_plane_scene(seed, pairs=False):
     """A seeded random scene: a rough bed, depths from films to deep water with dry patches,
-    random velocities, random sides of every kind, a random order, integrator and flux."""
+    random velocities, random sides of every kind, a random order, integrator and flux (and
+    with ``pairs`` a random kappa and share of diagonal pairs)."""
     rng = np.random.default_rng(seed)
     nx, ny = (int(v) for v in rng.integers(8, 30, 2))
     Z = rng.uniform(0, 1, (nx, ny)) * rng.choice([0.1, 1.0, 3.0])
@@ -329,8 +330,11 @@ def random_plane_scene(seed):
     if order == 2 and integrator == "euler":
         integrator = "ssprk2"
     domain = ((0, rng.uniform(0.5, 5)), (0, rng.uniform(0.5, 5)))
-    return dict(domain=domain, n=(nx, ny), topography=Z, h0=h, hu0=hu, hv0=hv, bc=bc,
-                order=order, integrator=integrator, flux=str(rng.choice(["hll", "rusanov"])))
+    scene = dict(domain=domain, n=(nx, ny), topography=Z, h0=h, hu0=hu, hv0=hv, bc=bc,
+                 order=order, integrator=integrator, flux=str(rng.choice(["hll", "rusanov"])))
+    if pairs:
+        scene.update(kappa=float(rng.choice([2.0, 3.0])), diagonal=float(rng.choice([0.0, 0.3])))
+    return scene
 
 
 def assert_sane_after(scene, steps=300):
@@ -354,4 +358,6 @@ def test_water_clipped_in_an_early_stage_is_booked_with_its_share():
 @pytest.mark.heavy
 @pytest.mark.parametrize("seed", range(12))
 def test_random_scenes_stay_finite_positive_and_closed(seed):
-    assert_sane_after(random_plane_scene(seed))
+    """The random family with random pair sets: finite, ``h >= 0``, the mass balance (open
+    sides booked, diagonal pairs that cross them too) to round-off."""
+    assert_sane_after(random_plane_scene(seed, pairs=True))

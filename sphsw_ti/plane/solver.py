@@ -73,6 +73,7 @@ class PlaneSolver:
         self.kinds = tuple(int(spec.kind) for spec in specs)
         self.values = tuple((float(spec.q), float(spec.h)) for spec in specs)
         self.open = tuple(kind in OPEN for kind in self.kinds)
+        self.any_open = any(self.open)
         # the pairs (i, j) -> (i + k di, j + k dj): (di, dj, k, n_x, n_y), their c in fields.coef
         self.directions = tuple(directions)
         self.bound_factor = float(bound_factor)        # order 2 (not predicted): 2
@@ -158,7 +159,8 @@ class PlaneSolver:
                 ahead, t_ahead = self._pair(d, i, j)
                 behind, t_behind = self._pair(d, i - di * k, j - dj * k)
                 rate_h -= c * (ahead.mass - behind.mass)
-                self._book_crossing(d, i, j, c, ahead, behind)
+                if ti.static(self.any_open):
+                    self._book_crossing(d, i, j, c, ahead, behind)
                 if ti.static(n_x != 0.0):       # t = (-n_y, n_x)
                     sums_x = self.scheme.accumulate(sums_x, self._times(c, n_x), ahead, behind)
                     tan_y += self._times(c, n_x) * (t_ahead - t_behind)
@@ -173,19 +175,28 @@ class PlaneSolver:
 
     @ti.func
     def _book_crossing(self, d: ti.template(), i, j, c, ahead, behind):
-        """Into ``inflow_rate``: ``c`` times the mass flux of the pairs that cross an open side
-        (inward positive), the same values the rates use (axis pairs)."""
-        di, dj, k = ti.static(d[0], d[1], d[2])
-        for axis in ti.static(range(2)):
-            if ti.static((di, dj)[axis] == 1 and (di, dj)[1 - axis] == 0):
-                at = (i, j)[axis]
-                n = ti.static((self.nx, self.ny)[axis])
-                if ti.static(self.open[2 * axis]):
-                    if at - k < 0:
-                        ti.atomic_add(self.fields.inflow_rate[2 * axis], ti.cast(c * behind.mass, ti.f64))
-                if ti.static(self.open[2 * axis + 1]):
-                    if at + k >= n:
-                        ti.atomic_add(self.fields.inflow_rate[2 * axis + 1], -ti.cast(c * ahead.mass, ti.f64))
+        """Into ``inflow_rate``: ``c`` times the mass flux of a pair of particle ``(i, j)``
+        whose other member lies beyond an open side (inward positive), the same values the
+        rates use: the sum of the particles' mass rates telescopes to these pairs."""
+        di, dj = ti.static(d[0] * d[2], d[1] * d[2])
+        self._book_beyond(i - di, j - dj, c * behind.mass)
+        self._book_beyond(i + di, j + dj, -(c * ahead.mass))
+
+    @ti.func
+    def _book_beyond(self, a, b, amount):
+        """``amount`` into the open side that particle ``(a, b)`` lies beyond (an ``x`` side
+        before a ``y`` side at a corner); nothing for a particle inside or beyond walls."""
+        side = -1
+        if a < 0 and ti.static(self.open[0]):
+            side = 0
+        elif a >= self.nx and ti.static(self.open[1]):
+            side = 1
+        elif b < 0 and ti.static(self.open[2]):
+            side = 2
+        elif b >= self.ny and ti.static(self.open[3]):
+            side = 3
+        if side >= 0:
+            ti.atomic_add(self.fields.inflow_rate[side], ti.cast(amount, ti.f64))
 
     @ti.func
     def _times(self, c, factor: ti.template()):
@@ -216,9 +227,9 @@ class PlaneSolver:
                 ghost = self._index(axis, -1 - m if end == 0 else n + m, c)
                 if ti.static(kind == WALL or kind == PERIODIC):
                     src_at = m if end == 0 else n - 1 - m
-                    sign = -1.0
+                    sign = self.real(-1.0)
                     if ti.static(kind == PERIODIC):
-                        src_at, sign = (n - 1 - m if end == 0 else m), 1.0
+                        src_at, sign = (n - 1 - m if end == 0 else m), self.real(1.0)
                     src = self._index(axis, src_at, c)
                     f.h[ghost] = f.h[src]
                     normal[ghost] = sign * normal[src]
