@@ -99,8 +99,44 @@ def lattice_gradient(kernel: str, kappa: float, dx: float) -> LatticeGradient:
     return LatticeGradient(prof.name, kappa, float(dx), tuple(float(c) for c in coeffs), moment)
 
 
+class PairedParticles:
+    """What every particle set has from its ``domain``, ``n`` and pair coefficients
+    (``gradient``: ``LatticeGradient``): the mean spacing, ``c_k``, the reach, ``sum_k k c_k``
+    and the ghosts a side."""
+
+    @property
+    def dx(self) -> float:
+        """``(b - a) / n``: the lattice's spacing (the mean spacing of irregular particles)."""
+        a, b = self.domain
+        return (b - a) / self.n
+
+    @property
+    def coefficients(self) -> tuple:
+        return self.gradient.coefficients
+
+    @property
+    def reach(self) -> int:
+        return self.gradient.reach
+
+    @property
+    def inv_spacing(self) -> float:
+        """``sum_k k c_k``: ``1 / dx`` as the renormalized gradient sees it on the lattice
+        (MUSCL–Hancock's predictor: slopes per spacing, ``dt / (2 dx)``); 1 on irregular
+        particles, whose ``c_k`` are at unit spacing and slopes per unit length."""
+        return sum(k * c for k, c in enumerate(self.coefficients, start=1))
+
+    def ghost_width(self, order: int) -> int:
+        """Ghosts per side: the kernel's reach, plus one for order 2's slope stencils."""
+        return self.reach + (1 if order == 2 else 0)
+
+
+def min_particles(gradient: LatticeGradient, order: int) -> int:
+    """The fewest particles the scheme's two stencils at each end need."""
+    return 2 * (gradient.reach + (order == 2)) + 2
+
+
 @dataclass(frozen=True)
-class UniformLattice:
+class UniformLattice(PairedParticles):
     """``n`` evenly spaced particles on ``domain`` with the renormalized pair coefficients of
     ``gradient``; build it with ``UniformLattice.build`` (which validates)."""
 
@@ -130,40 +166,17 @@ class UniformLattice:
         except ValueError as exc:
             where = f"domain ({a}, {b}) with n={n}: " if "dx" in str(exc) else ""
             raise ValueError(f"{where}{exc}") from None
-        n_min = 2 * (gradient.reach + (order == 2)) + 2
+        n_min = min_particles(gradient, order)
         if not n_min <= n <= MAX_PARTICLES:
             raise ValueError(f"n must be in [{n_min}, {MAX_PARTICLES_TEXT}] for kernel={kernel!r}, "
                              f"kappa={kappa} (the kernel reaches {gradient.reach} "
                              f"neighbours), got {n}")
         return cls((a, b), n, gradient)
 
-    @property
-    def dx(self) -> float:
-        a, b = self.domain
-        return (b - a) / self.n
-
     @functools.cached_property
     def x(self) -> np.ndarray:
         """The particle positions."""
         return self.domain[0] + (np.arange(self.n) + 0.5) * self.dx
-
-    @property
-    def coefficients(self) -> tuple:
-        return self.gradient.coefficients
-
-    @property
-    def reach(self) -> int:
-        return self.gradient.reach
-
-    @property
-    def inv_spacing(self) -> float:
-        """``1 / dx`` as the renormalized gradient sees it, ``sum_k k c_k`` (MUSCL–Hancock's
-        predictor: slopes per spacing, ``dt / (2 dx)``)."""
-        return sum(k * c for k, c in enumerate(self.coefficients, start=1))
-
-    def ghost_width(self, order: int) -> int:
-        """Ghosts per side: the kernel's reach, plus one for order 2's slope stencils."""
-        return self.reach + (1 if order == 2 else 0)
 
     def mass(self, h) -> float:
         """``sum_i omega_i h_i`` (``math.fsum``: exactly rounded)."""

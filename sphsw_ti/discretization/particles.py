@@ -32,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..validation import finite_number, integer, shown
-from .lattice import (MAX_PARTICLES, MAX_PARTICLES_TEXT, LatticeGradient, UniformLattice,
-                      lattice_gradient)
+from .lattice import (MAX_PARTICLES, MAX_PARTICLES_TEXT, LatticeGradient, PairedParticles,
+                      UniformLattice, lattice_gradient, min_particles)
 
 RESOLUTION_SAMPLES = 64      # quadrature points of resolution(x) per particle (placement)
 
@@ -110,7 +110,7 @@ def place_by_resolution(resolution, domain, n) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class IrregularParticles:
+class IrregularParticles(PairedParticles):
     """``n`` sorted particles at ``x`` on ``domain`` with the pair coefficients ``c_k`` at unit
     spacing (``gradient``); build it with ``IrregularParticles.build`` (which validates)."""
 
@@ -129,7 +129,7 @@ class IrregularParticles:
         if (positions is None) == (resolution is None):
             raise ValueError("give one of positions= or resolution=")
         gradient = lattice_gradient(kernel, kappa, 1.0)
-        n_min = 2 * (gradient.reach + (order == 2)) + 2
+        n_min = min_particles(gradient, order)
         if positions is not None:
             x = check_positions(positions, (a, b))
         else:
@@ -145,32 +145,9 @@ class IrregularParticles:
                              f"domain) apart and from the ends, got a gap of {gaps.min():.3g}")
         return cls((a, b), x, gradient)
 
-    # ---------------------------------------------------------------- what the lattice has
     @property
     def n(self) -> int:
         return int(self.x.size)
-
-    @property
-    def dx(self) -> float:
-        """The mean spacing ``(b - a) / n`` (a length scale, not the spacing of any pair)."""
-        a, b = self.domain
-        return (b - a) / self.n
-
-    @property
-    def coefficients(self) -> tuple:
-        return self.gradient.coefficients
-
-    @property
-    def reach(self) -> int:
-        return self.gradient.reach
-
-    @property
-    def inv_spacing(self) -> float:
-        """``sum_k k c_k = 1``: order 2's slopes are per unit length here."""
-        return sum(k * c for k, c in enumerate(self.coefficients, start=1))
-
-    def ghost_width(self, order: int) -> int:
-        return self.reach + (1 if order == 2 else 0)
 
     # ---------------------------------------------------------------- the irregular set
     def padded_x(self, G: int, periodic: bool) -> np.ndarray:
