@@ -331,9 +331,7 @@ class Simulation:
         """Water added by rain and removed by infiltration since ``reset``, summed in the
         kernel stage by stage: ``mass = initial + rain - infiltration`` (to round-off, plus
         ``clipped_mass``)."""
-        if self.solver.source_fields is None:
-            return {"rain": 0.0, "infiltration": 0.0}
-        rain, infil = self.solver.source_fields.volumes(self._volume_unit)
+        rain, infil = self.solver.source_volumes(self._volume_unit)
         return {"rain": rain, "infiltration": infil}
 
     def set_state(self, h, hu, *, far_field=False):

@@ -169,6 +169,13 @@ class Solver:
         self.refresh_speed = self.stepper.refresh_speed
         self.total_depth = self.stepper.total_depth
 
+    def source_volumes(self, unit: float) -> tuple:
+        """``(rain, infiltration)`` booked since the sources were cleared, times ``unit``
+        (``SourceFields.volumes``); ``(0, 0)`` without sources."""
+        if self.source_fields is None:
+            return 0.0, 0.0
+        return self.source_fields.volumes(unit)
+
 
 def build(fields, choices: Choices) -> Solver:
     """The solver for ``choices`` on ``fields``, compiled once per fields tree and choices."""
