@@ -512,14 +512,14 @@ class Ensemble:
                 arrays[name][k, :len(values)] = values
         for name, values in arrays.items():
             fld.fields[name].from_numpy(values)
+        self._weights = np.stack([w[G:G + self.n] for _, w, _ in self._particles])
 
     @property
     def weights(self) -> np.ndarray:
         """``omega_i`` of each member's particles, ``(m, n)`` (``dx`` each on the lattice)."""
         if not self.lattice.irregular:
             return np.full((self.m, self.n), self.dx)
-        G = self._fields.G
-        return np.stack([w[G:G + self.n] for _, w, _ in self._particles])
+        return self._weights.copy()
 
     @property
     def _volume_unit(self) -> float:
@@ -585,7 +585,7 @@ class Ensemble:
     def mass(self) -> np.ndarray:
         """``sum_i omega_i h_i`` of each member (``Simulation.mass``)."""
         if self.lattice.irregular:
-            return np.array([math.fsum(w * row) for w, row in zip(self.weights, self._rows("h"))])
+            return np.array([math.fsum(w * row) for w, row in zip(self._weights, self._rows("h"))])
         return np.array([self.lattice.mass(row) for row in self._rows("h")])
 
     def mass_drift(self) -> np.ndarray:

@@ -376,6 +376,7 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
     if gauge_x is not None:
         record_gauges()
     stops = sorted(set(times) | gauge_at)
+    weights = ens.weights if ens.lattice.irregular else None     # the L1's omega_i, per member
     for j, t in enumerate(stops):
         ens.run(t, errors="mark", progress=None if progress is None else
                 (lambda f, j=j: progress((j + f) / len(stops))))
@@ -393,7 +394,7 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
             else:
                 e = runner.error_norms(st["h"][k],
                                        runner.exact_depth(solution, x, float(st["t"][k])),
-                                       ens.weights[k] if ens.lattice.irregular else None)
+                                       None if weights is None else weights[k])
                 row.append((e["L1"], e["Linf"]))
         err.append(row)
     wall = time.perf_counter() - start
