@@ -133,6 +133,9 @@ def test_a_dam_break_at_any_angle_to_the_lattice_has_the_same_error():
     (dict(balance="moving"), "balance='moving' is not built in the plane yet"),
     (dict(integrator="hancock"), "integrator='hancock' is not built in the plane yet"),
     (dict(diagonal=1.0), "diagonal must be <= 0.9"),
+    (dict(h0="1.0"), "h0 must be a number"),
+    (dict(hv0=True), "hv0 must be a number"),
+    (dict(topography=1e300), "topography must be within"),
     (dict(n=(10 ** 8, 10 ** 8)), "n=\\(100000000, 100000000\\) needs about"),
 ])
 def test_bad_input_is_refused_by_name(kwargs, words):

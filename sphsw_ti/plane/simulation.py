@@ -19,7 +19,7 @@ from ..run.solver import Choices
 from ..runtime import backend, memory
 from ..scheme.base import depth_thresholds
 from ..stepping.integrators import STAGE_WEIGHTS, clip_weights
-from ..validation import finite_number, integer, shown
+from ..validation import finite_number, integer, magnitude_limit, real_array, shown
 from .lattice import SIDES_2D, PlaneLattice
 from .solver import PlaneFields, PlaneSolver
 
@@ -73,23 +73,29 @@ def _sides(bc) -> dict:
     return out
 
 
-def _profile(name, value, X, Y, *, low=None) -> np.ndarray:
-    """A number, a callable ``f(x, y)`` of the particles' positions or an ``(nx, ny)`` array
-    -> a finite ``(nx, ny)`` float64 array (at least ``low``); a ``ValueError`` names it."""
+def _profile(name, value, X, Y, *, low=None, limit=None) -> np.ndarray:
+    """A number, a callable ``f(x, y)`` of the particles' positions (copies) or an array that
+    broadcasts to ``(nx, ny)`` -> a finite ``(nx, ny)`` float64 array (at least ``low``, within
+    ``+-limit``); its entries checked as the 1D profiles' are (``validation.real_array``: no
+    booleans, strings or complex values); a ``ValueError`` names it."""
+    what = f"a number, a callable f(x, y) or an array of shape {X.shape}"
     if callable(value):
         try:
-            value = value(X, Y)
+            value = value(X.copy(), Y.copy())
         except Exception as exc:       # the user's function: say which one failed
             raise ValueError(f"{name}(x, y) raised {type(exc).__name__}: {exc}") from None
+    arr = real_array(name, value, what)
     try:
-        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), X.shape).copy()
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, a callable f(x, y) or an array of shape "
-                         f"{X.shape}, got {shown(value)}") from None
+        arr = np.broadcast_to(arr, X.shape).astype(np.float64)
+    except ValueError:
+        raise ValueError(f"{name} must be {what}, got shape {arr.shape}") from None
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite everywhere")
     if low is not None and np.any(arr < low):
         raise ValueError(f"{name} must be >= {low}, got {arr.min():g}")
+    if limit is not None and arr.size and np.abs(arr).max() > limit:
+        raise ValueError(f"{name} must be within +-{limit:.3g} (the fluxes overflow beyond), "
+                         f"got {np.abs(arr).max():.3g}")
     return arr
 
 
@@ -123,10 +129,11 @@ class Simulation2D:
         memory.check_fits(f"n=({nx}, {ny})", nx * ny * memory.PLANE_PARTICLE_BYTES, hint="n")
         X, Y = lattice.grid()
         self.x, self.y = X, Y
-        Z = _profile("topography", topography, X, Y)
-        h = _profile("h0", h0, X, Y, low=0.0)
-        hu = _profile("hu0", hu0, X, Y)
-        hv = _profile("hv0", hv0, X, Y)
+        limit = magnitude_limit(options.g, options.dtype)     # as the 1D Scene's profiles
+        Z = _profile("topography", topography, X, Y, limit=limit)
+        h = _profile("h0", h0, X, Y, low=0.0, limit=limit)
+        hu = _profile("hu0", hu0, X, Y, limit=limit)
+        hv = _profile("hv0", hv0, X, Y, limit=limit)
         self.shape, self.dx, self.dy = lattice.shape, *lattice.spacing
         self.z_datum = float(Z.min())          # X = h / H needs H = h + Z >= 0: Z shifted
         self._initial = (Z, h, np.where(h > 0, hu, 0.0), np.where(h > 0, hv, 0.0))
