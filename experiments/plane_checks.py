@@ -1,5 +1,5 @@
-"""The plane's figures of docs/plane.md §3: Thacker's paraboloid (convergence at T/4 and T),
-the rotated dam break (0°, 30°, 45°) and the throughput at 1000 x 1000.
+"""The plane's figures of docs/plane.md §3: Thacker's two paraboloids (convergence and the
+shoreline at T/4 and T), the rotated dam break (0°, 30°, 45°) and the throughput at 1000 x 1000.
 
     python experiments/plane_checks.py
 """
@@ -10,23 +10,27 @@ import numpy as np
 
 import sphsw_ti
 from sphsw_ti.equations import exact
+from sphsw_ti.io import plane_problems
+from sphsw_ti.io.runner import shoreline_offset
 
 
 def thacker():
-    period = exact.thacker_paraboloid_period()
-    for t_end in (period / 4, period):
-        prev = None
-        for n in (50, 100, 200):
-            sim = sphsw_ti.Simulation2D(((0, 4), (0, 4)), (n, n),
-                                        topography=exact.thacker_paraboloid_topography,
-                                        h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0])
-            sim.run(t_end)
-            st = sim.state()
-            l1 = np.abs(st["h"] - exact.thacker_paraboloid(st["x"], st["y"], t_end)[0]).mean()
-            order = "" if prev is None else f", order {math.log2(prev / l1):.2f}"
-            print(f"thacker t={t_end:.3f} n={n}: L1 {l1:.3e}{order}, mass residual "
-                  f"{sim.mass_balance()['residual']:.1e}")
-            prev = l1
+    """Both of Thacker's paraboloids (``io.plane_problems``): L1(h), its order, the shoreline
+    offset in spacings (``runner.shoreline_offset``: wet where h > 1e-3 max h) and the mass."""
+    for which in ("thacker_paraboloid", "thacker_planar_paraboloid"):
+        setup = plane_problems.PROBLEMS[which]()
+        for t_end in (setup.t_end / 4, setup.t_end):
+            prev = None
+            for n in (50, 100, 200):
+                sim = sphsw_ti.Simulation2D(setup.domain, (n, n), **setup.scene())
+                sim.run(t_end)
+                st = sim.state()
+                l1 = np.abs(st["h"] - setup.exact(st["x"], st["y"], t_end)[0]).mean()
+                shore = shoreline_offset(st["h"], setup.shore(st["x"], st["y"], t_end), sim.dx)
+                order = "" if prev is None else f", order {math.log2(prev / l1):.2f}"
+                print(f"{which} t={t_end:.3f} n={n}: L1 {l1:.3e}{order}, shoreline {shore:.2f} "
+                      f"spacings, mass residual {sim.mass_balance()['residual']:.1e}")
+                prev = l1
 
 
 def cell_average(f, spacing, sub=8):

@@ -150,13 +150,28 @@ def test_bad_input_is_refused_by_name(kwargs, words):
         Simulation2D(args.pop("domain"), args.pop("n"), **args)
 
 
-def test_thackers_paraboloid_solves_the_equations():
-    """The exact solution (``exact.thacker_paraboloid``): its PDE residuals by central
-    differences at wet points, and its volume, constant in time."""
+def test_an_oversized_obstacle_image_and_a_time_behind_are_refused(tmp_path):
+    """An image of more than 4096 x 4096 pixels is refused from its header (not decoded); a
+    run to a time before the current one raises, naming ``t_end``, as in 1D."""
+    from PIL import Image
+    Image.new("L", (4097, 4097), 255).save(tmp_path / "big.png")
+    with pytest.raises(ValueError, match=r"4097 x 4097 pixels; an obstacle image may have at most"):
+        Simulation2D(((0.0, 1.0), (0.0, 1.0)), (8, 8), mask=tmp_path / "big.png")
+    sim = Simulation2D(((0.0, 1.0), (0.0, 1.0)), (8, 8)).run(0.01)
+    with pytest.raises(ValueError, match=r"t_end must be >= the current time"):
+        sim.run(0.005)
+    assert sim.run(0.01).t == 0.01
+
+
+@pytest.mark.parametrize("which", ["thacker_paraboloid", "thacker_planar_paraboloid"])
+def test_thackers_solutions_solve_the_equations(which):
+    """The exact solutions (``exact.thacker_paraboloid``, ``exact.thacker_planar_paraboloid``):
+    their PDE residuals by central differences at wet points, their volume constant in time,
+    and their shoreline (``*_shore``) where their depth ends."""
     from sphsw_ti.equations import exact
     g, e, t = 9.81, 1e-5, 0.37
-    X, Y = np.meshgrid(np.linspace(1.6, 2.4, 9), np.linspace(1.6, 2.4, 9), indexing="ij")
-    f = exact.thacker_paraboloid
+    X, Y = np.meshgrid(np.linspace(1.8, 2.4, 9), np.linspace(1.8, 2.4, 9), indexing="ij")
+    f, shore = getattr(exact, which), getattr(exact, which + "_shore")
     h, hu, hv = f(X, Y, t)
     assert h.min() > 0.0
     d_t = (f(X, Y, t + e)[0] - f(X, Y, t - e)[0]) / (2 * e)
@@ -164,41 +179,51 @@ def test_thackers_paraboloid_solves_the_equations():
     d_y = (f(X, Y + e, t)[2] - f(X, Y - e, t)[2]) / (2 * e)
     assert np.abs(d_t + d_x + d_y).max() < 1e-9
 
-    def x_flux(x, y):
-        h, hu, _ = f(x, y, t)
-        return hu * hu / h + 0.5 * g * h * h
-
-    def xy_flux(x, y):
-        h, hu, hv = f(x, y, t)
-        return hu * hv / h
+    def flux(x, y, a, b):         # the momentum a's flux along b: hu_a hu_b / h (+ g h^2 / 2)
+        q = f(x, y, t)
+        return q[a] * q[b] / q[0] + (0.5 * g * q[0] ** 2 if a == b else 0.0)
     Z = exact.thacker_paraboloid_topography
-    momentum = ((f(X, Y, t + e)[1] - f(X, Y, t - e)[1]) / (2 * e)
-                + (x_flux(X + e, Y) - x_flux(X - e, Y)) / (2 * e)
-                + (xy_flux(X, Y + e) - xy_flux(X, Y - e)) / (2 * e)
-                + g * h * (Z(X + e, Y) - Z(X - e, Y)) / (2 * e))
-    assert np.abs(momentum).max() < 1e-9
+    for a, (sx, sy) in ((1, (e, 0.0)), (2, (0.0, e))):
+        momentum = ((f(X, Y, t + e)[a] - f(X, Y, t - e)[a]) / (2 * e)
+                    + (flux(X + e, Y, a, 1) - flux(X - e, Y, a, 1)) / (2 * e)
+                    + (flux(X, Y + e, a, 2) - flux(X, Y - e, a, 2)) / (2 * e)
+                    + g * h * (Z(X + sx, Y + sy) - Z(X - sx, Y - sy)) / (2 * e))
+        assert np.abs(momentum).max() < 1e-9, a
     grid = np.meshgrid(np.linspace(0, 4, 801), np.linspace(0, 4, 801), indexing="ij")
     volumes = [f(*grid, s)[0].sum() for s in (0.0, 0.5, 1.0)]
     assert max(volumes) - min(volumes) < 1e-6 * volumes[0]
+    for s in (0.3, 1.1):
+        depth, distance = f(*grid, s)[0], shore(*grid, s)
+        assert np.all((depth > 1e-12) <= (distance < 1e-12))
+        assert np.all(depth[distance < -0.02] > 0.0)
 
 
 @pytest.mark.heavy
-def test_thackers_paraboloid_converges():
-    """The radially symmetric oscillation at a quarter period, n = 50, 100, 200: L1(h)
-    orders >= 1.5 (measured 1.52, 1.88), the mass to round-off, a moving shoreline."""
-    from sphsw_ti.equations import exact
-    t_end = exact.thacker_paraboloid_period() / 4
+@pytest.mark.parametrize("which, fraction, low", [
+    ("thacker_paraboloid", 0.25, (1.5, 1.5)),             # measured 1.52, 1.88
+    ("thacker_planar_paraboloid", 1.0, (1.5, 1.5)),       # measured 1.58, 1.67
+    ("thacker_planar_paraboloid", 0.25, (1.3, 1.5)),      # measured 1.40, 1.60
+])
+def test_thackers_paraboloids_converge(which, fraction, low):
+    """Both of Thacker's oscillations (the problems of ``io.plane_problems``) at n = 50, 100,
+    200: the L1(h) orders, the mass to round-off, and the computed shoreline (``h > 1e-3 max
+    h``) within two spacings of the exact one at n = 100 and 200 (``runner.shoreline_offset``:
+    measured at most 1.58)."""
+    from sphsw_ti.io import plane_problems
+    from sphsw_ti.io.runner import shoreline_offset
+    setup = plane_problems.PROBLEMS[which]()
+    t_end = fraction * setup.t_end
     errors = []
     for n in (50, 100, 200):
-        sim = Simulation2D(((0.0, 4.0), (0.0, 4.0)), (n, n),
-                           topography=exact.thacker_paraboloid_topography,
-                           h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0])
-        sim.run(t_end)
+        sim = Simulation2D(setup.domain, (n, n), **setup.scene()).run(t_end)
         st = sim.state()
-        errors.append(np.abs(st["h"] - exact.thacker_paraboloid(st["x"], st["y"], t_end)[0]).mean())
+        errors.append(np.abs(st["h"] - setup.exact(st["x"], st["y"], t_end)[0]).mean())
         assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.initial_mass
+        if n > 50:
+            offset = shoreline_offset(st["h"], setup.shore(st["x"], st["y"], t_end), sim.dx)
+            assert offset <= 2.0, (n, offset)
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(orders >= 1.5), (errors, orders)
+    assert np.all(orders >= np.array(low)), (errors, orders)
 
 
 VULKAN_RUN = """
@@ -341,7 +366,7 @@ def test_open_sides_keep_a_lake_at_rest_and_close_the_mass_balance():
 
 @pytest.mark.parametrize("kwargs, words", [
     (dict(t_end=float("inf")), "t_end must be a finite number"),
-    (dict(t_end=-1.0), "t_end must be >= 0"),
+    (dict(t_end=-1.0), "t_end must be >= the current time 0"),
     (dict(t_end=1.0, max_steps="3"), "max_steps must be"),
     (dict(t_end=1.0, max_steps=-2), "max_steps must be"),
 ])

@@ -443,6 +443,8 @@ def cmd_run(args) -> int:
         line += f" net boundary inflow={outcome['mass_balance']['net_boundary_inflow']:+.4g}"
     if err:
         line += f" L1(h)={err['L1']:.3e} Linf(h)={err['Linf']:.3e}"
+        if "shoreline" in err:
+            line += f" shoreline={err['shoreline']:.2f} spacings"
     elif not outcome["exact"]["applies"]:
         line += f" no exact solution: {outcome['exact']['why']}"
     print(line)

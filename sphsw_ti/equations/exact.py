@@ -628,6 +628,54 @@ def thacker_paraboloid(x, y, t, a=1.0, r0=0.8, h0=0.1, L=4.0, g=9.81):
     return h, h * k * (x - 0.5 * L), h * k * (y - 0.5 * L)
 
 
+def thacker_paraboloid_shore(x, y, t, a=1.0, r0=0.8, h0=0.1, L=4.0, g=9.81):
+    """The signed distance from ``(x, y)`` to the shoreline of ``thacker_paraboloid`` at ``t``
+    (negative in the water): ``r - R(t)``, ``R^2 = a^2 (1 - A cos wt) / sqrt(1 - A^2)``, where
+    ``H = Z`` (``R^2 = a r0`` at ``t = 0``)."""
+    w = math.sqrt(8.0 * g * h0) / a
+    A = (a * a - r0 * r0) / (a * a + r0 * r0)
+    R = a * math.sqrt((1.0 - A * math.cos(w * float(t))) / math.sqrt(1.0 - A * A))
+    return np.hypot(np.asarray(x, dtype=np.float64) - 0.5 * L,
+                    np.asarray(y, dtype=np.float64) - 0.5 * L) - R
+
+
+def thacker_planar_paraboloid_period(a=1.0, h0=0.1, g=9.81):
+    """``2 pi / omega``, ``omega = sqrt(2 g h0) / a`` (the 1D bowl's, ``thacker_period``)."""
+    return thacker_period(a, h0, g)
+
+
+def _planar_centre(t, a, h0, eta, L, g):
+    omega = math.sqrt(2.0 * g * h0) / a
+    wt = omega * float(t)
+    return omega, math.cos(wt), math.sin(wt), 0.5 * L + eta * math.cos(wt), 0.5 * L + eta * math.sin(wt)
+
+
+def thacker_planar_paraboloid(x, y, t, a=1.0, h0=0.1, eta=0.5, L=4.0, g=9.81):
+    """Thacker's (1981) planar surface rotating in the paraboloid
+    (``thacker_paraboloid_topography``) -> ``(h, hu, hv)`` (SWASHES 4.2.1):
+
+        H = (eta h0 / a^2) (2 (x - L/2) cos wt + 2 (y - L/2) sin wt - eta),
+        (u, v) = eta w (-sin wt, cos wt) on the wet disc,   h = max(H - Z, 0),
+
+    ``w = sqrt(2 g h0) / a``. ``H > Z`` is the disc of radius ``a`` about
+    ``(L/2 + eta cos wt, L/2 + eta sin wt)``: the water keeps its shape and its centre circles
+    the bowl's. Check: ``u_t = -g H_x``, ``v_t = -g H_y`` (``w^2 = 2 g h0 / a^2``) and
+    ``h_t + u h_x + v h_y = 0`` (the velocity is uniform)."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    omega, c, s, _, _ = _planar_centre(t, a, h0, eta, L, g)
+    H = (eta * h0 / (a * a)) * (2.0 * (x - 0.5 * L) * c + 2.0 * (y - 0.5 * L) * s - eta)
+    h = np.maximum(H - thacker_paraboloid_topography(x, y, a, h0, L), 0.0)
+    return h, h * (-eta * omega * s), h * (eta * omega * c)
+
+
+def thacker_planar_paraboloid_shore(x, y, t, a=1.0, h0=0.1, eta=0.5, L=4.0, g=9.81):
+    """The signed distance from ``(x, y)`` to the shoreline of ``thacker_planar_paraboloid``
+    at ``t`` (negative in the water): the distance to the wet disc's centre minus ``a``."""
+    _, _, _, cx, cy = _planar_centre(t, a, h0, eta, L, g)
+    return np.hypot(np.asarray(x, dtype=np.float64) - cx, np.asarray(y, dtype=np.float64) - cy) - a
+
+
 # ---------------------------------------------------------------------------
 # Lake at rest
 # ---------------------------------------------------------------------------

@@ -36,6 +36,7 @@ class PlaneSetup:
     rain: object = None
     infiltration: Optional[float] = None
     far_field: object = None                # what transmissive sides open onto (Simulation2D)
+    shore: Optional[Callable] = None        # (x, y, t) -> signed distance to the exact shoreline
 
     def scene(self) -> dict:
         """The ``Simulation2D`` keywords of this setup: its bed, initial state, sides (walls
@@ -99,11 +100,36 @@ def thacker_paraboloid(a=1.0, r0=0.8, h0=0.1, L=4.0, g=9.81):
 
     def exact_at(x, y, t):
         return exact.thacker_paraboloid(x, y, t, a, r0, h0, L, g)
+    return _in_the_paraboloid(exact_at, a, h0, L, period,
+                              lambda x, y, t: exact.thacker_paraboloid_shore(x, y, t, a, r0, h0, L, g))
+
+
+def thacker_planar_paraboloid(a=1.0, h0=0.1, eta=0.5, L=4.0, g=9.81):
+    """Thacker's (1981) planar surface rotating in the paraboloid on ``[0, L]^2`` (SWASHES
+    4.2.1; ``exact.thacker_planar_paraboloid``): a disc of water of radius ``a`` whose centre
+    circles the bowl's at distance ``eta``, between walls; by default one period
+    ``2 pi a / sqrt(2 g h0)``, output every quarter."""
+    for name, value in (("a", a), ("h0", h0), ("L", L), ("eta", eta)):
+        _positive(name, value)
+    if a + eta >= 0.5 * L:
+        raise ValueError(f"parameters 'a' + 'eta' must be < L/2={0.5 * L!r} (the water's disc "
+                         f"inside the box), got a={a!r}, eta={eta!r}")
+    period = exact.thacker_planar_paraboloid_period(a, h0, g)
+
+    def exact_at(x, y, t):
+        return exact.thacker_planar_paraboloid(x, y, t, a, h0, eta, L, g)
+    return _in_the_paraboloid(exact_at, a, h0, L, period,
+                              lambda x, y, t: exact.thacker_planar_paraboloid_shore(x, y, t, a, h0, eta, L, g))
+
+
+def _in_the_paraboloid(exact_at, a, h0, L, period, shore):
+    """A Thacker solution in ``exact.thacker_paraboloid_topography`` on ``[0, L]^2``: its
+    initial state from ``exact_at`` at t = 0, 100 x 100, walls, one period by quarters."""
     return PlaneSetup(lambda x, y: exact.thacker_paraboloid_topography(x, y, a, h0, L),
                       lambda x, y: exact_at(x, y, 0.0)[0], lambda x, y: exact_at(x, y, 0.0)[1],
                       lambda x, y: exact_at(x, y, 0.0)[2], exact_at,
                       domain=((0.0, L), (0.0, L)), n=(100, 100), bc="wall", t_end=period,
-                      output_times=tuple(period * k / 4 for k in range(1, 5)))
+                      output_times=tuple(period * k / 4 for k in range(1, 5)), shore=shore)
 
 
 def circular_dam_break(h_in=1.0, h_out=0.1, radius=0.55, bump=0.3, width=0.1, g=9.81):
@@ -234,8 +260,9 @@ def tide_bay(depth=10.0, amplitude=0.5, period=1800.0, mouth=800.0, manning=0.02
 
 
 PROBLEMS: dict[str, Callable[..., PlaneSetup]] = {
-    f.__name__: f for f in (lake_at_rest_islands, thacker_paraboloid, circular_dam_break,
-                            leveque_2d, partial_dam_break, three_mounds, tide_bay)
+    f.__name__: f for f in (lake_at_rest_islands, thacker_paraboloid, thacker_planar_paraboloid,
+                            circular_dam_break, leveque_2d, partial_dam_break, three_mounds,
+                            tide_bay)
 }
 
 

@@ -68,6 +68,23 @@ def error_norms(h, h_exact, weights=None):
     return {"L1": float(e.mean()), "Linf": float(e.max())}
 
 
+SHORE_DEPTH = 1e-3      # shoreline_offset: wet where h > SHORE_DEPTH max h
+
+
+def shoreline_offset(h, distance, spacing, depth=None) -> float:
+    """How far the computed shoreline lies from the exact one, in units of ``spacing``: the
+    largest ``|distance|`` over the particles that are wet in one solution and dry in the other
+    (computed wet: ``h > depth``, by default ``SHORE_DEPTH`` times the largest ``h``; exact
+    wet: ``distance < 0``, ``distance`` the signed distance to the exact shoreline, negative
+    in the water); 0 where the two wet sets agree."""
+    h = np.asarray(h, dtype=np.float64)
+    distance = np.asarray(distance, dtype=np.float64)
+    if depth is None:
+        depth = SHORE_DEPTH * float(h.max()) if h.size else 0.0
+    differ = (h > depth) != (distance < 0.0)
+    return float(np.abs(distance[differ]).max() / spacing) if differ.any() else 0.0
+
+
 def exact_depth(exact, x, t):
     """``h`` of an exact solution ``exact(x, t)``; numpy's overflow warnings muted (a
     similarity solution evaluates ``((x - x0)/t)^2`` on branches ``np.where`` then drops, which
@@ -419,7 +436,8 @@ def run_plane_case(case, *, n=None, t_end=None, on_output=None, frames=None, on_
     """``run_case`` of a 2D case: the same march (``march``), the plane's records: ``n`` as
     ``[nx, ny]``, ``mass_balance`` (``plane_balance``) at the end and at each output time
     (``mass_at_outputs``), the errors against the exact solution where it applies
-    (``error_norms`` over the cells: the lattice is uniform)."""
+    (``error_norms`` over the cells: the lattice is uniform; ``shoreline``, the
+    ``shoreline_offset`` in spacings, where the problem knows its exact shoreline)."""
     setup, (exact_applies, exact_why), t_final, times, sim = _prepare(case, n, t_end, frames, sim)
     errors, at_outputs = [], []
 
@@ -429,6 +447,9 @@ def run_plane_case(case, *, n=None, t_end=None, on_output=None, frames=None, on_
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 h_ex = np.asarray(setup.exact(st["x"], st["y"], st["t"])[0], dtype=np.float64)
             errors.append({"t": st["t"], **error_norms(st["h"], h_ex)})
+            if setup.shore is not None:      # in spacings (the larger of dx, dy)
+                errors[-1]["shoreline"] = shoreline_offset(
+                    st["h"], setup.shore(st["x"], st["y"], st["t"]), max(sim.dx, sim.dy))
         if on_output is not None:
             on_output(sim, st)
     gauges = PlaneGauges(sim, case.gauges["points"]) if case.gauges else None

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..validation import shown
 
+MAX_IMAGE_PIXELS = 2 ** 24      # an obstacle image: 4096 x 4096 at most (read whole, as floats)
 WHAT = ("a callable f(x, y) -> booleans, an array of booleans (or 0/1) of shape {shape}, or "
         "the path of an image (PNG: dark pixels are solid)")
 
@@ -47,8 +48,17 @@ def solid_mask(mask, X, Y, domain) -> np.ndarray:
 
 def _from_image(path, X, Y, domain):
     from matplotlib import image
+    from PIL import Image          # matplotlib's own reader: the size from the header alone
     if not path.is_file():
         raise ValueError(f"mask: no image file {str(path)!r}")
+    try:
+        with Image.open(path) as header:
+            cols, rows = header.size
+    except Exception as exc:
+        raise ValueError(f"mask: {str(path)!r} is not an image matplotlib reads ({exc})") from None
+    if cols * rows > MAX_IMAGE_PIXELS:
+        raise ValueError(f"mask: {str(path)!r} has {cols} x {rows} pixels; an obstacle image "
+                         f"may have at most {MAX_IMAGE_PIXELS} (4096 x 4096)")
     try:
         pixels = np.asarray(image.imread(path), dtype=np.float64)
     except Exception as exc:

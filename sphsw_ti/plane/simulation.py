@@ -405,11 +405,13 @@ class Simulation2D:
         each time, e.g. ``PlaneGauges``). From inside a callback ``run``, ``reset`` and
         ``set_state`` are refused."""
         self._not_running("run()")
-        t_end = finite_number("t_end", t_end, low=0.0, low_open=False)
+        t_end = finite_number("t_end", t_end)
+        if t_end < self.t:
+            raise ValueError(f"t_end must be >= the current time {self.t}, got {t_end}")
         if max_steps is not None:
             max_steps = integer("max_steps", max_steps, low=0)
         calls = stops_of(self.t, t_end, callback=callback, at=at, every=every,
-                         callbacks=callbacks) if t_end >= self.t else []
+                         callbacks=callbacks)
         budget = math.inf if max_steps is None else max_steps
         self._running = True
         try:
