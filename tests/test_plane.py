@@ -383,8 +383,8 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
     random velocities, random sides of every kind, a random order, integrator and flux (and
     with ``pairs`` a random kappa and share of diagonal pairs, with ``sources`` a random
     friction law, rain (steady, a profile or a table) and infiltration, with ``obstacles``
-    random solid blobs, with ``in_time`` a side's height table or discharge callable and a
-    random far field)."""
+    random solid blobs, with ``in_time`` a side's height table or discharge callable, a
+    random far field and random open segments of the valued sides)."""
     rng = np.random.default_rng(seed)
     nx, ny = (int(v) for v in rng.integers(8, 30, 2))
     Z = rng.uniform(0, 1, (nx, ny)) * rng.choice([0.1, 1.0, 3.0])
@@ -422,6 +422,12 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
                         if extra.random() < 0.5 else
                         {"discharge": lambda t, a=float(extra.uniform(-1, 1)): a * np.sin(9 * t)})
         scene["far_field"] = [None, "edge", float(extra.uniform(0.1, 2))][extra.integers(3)]
+        pick = np.random.default_rng(seed + 4000)        # open segments of valued sides
+        for side, spec in bc.items():
+            if isinstance(spec, dict) and pick.random() < 0.5:
+                length = domain[1][1] if side in ("left", "right") else domain[0][1]
+                a = pick.uniform(0, 0.7) * length
+                bc[side] = {**spec, "segment": (a, a + pick.uniform(0.15, 0.3) * length)}
     if sources:
         extra = np.random.default_rng(seed + 1000)       # the scene above stays the seed's
         law = str(extra.choice(["manning", "darcy", "chezy", "linear", "none"]))
@@ -568,6 +574,44 @@ def test_random_scenes_around_obstacles_stay_finite_positive_and_closed(seed):
     assert np.all(np.isfinite(st["h"])) and st["h"].min() >= 0.0
     assert np.all(st["h"][solid] == 0.0) and np.all(st["hu"][solid] == 0.0)
     assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
+
+
+@pytest.mark.parametrize("order, within", [(1, 1e-3), (2, 2e-2)])    # 5.3e-4, 1.2e-2 measured
+def test_an_inflow_through_a_segment_enters_there_only_and_is_booked(order, within):
+    """A discharge on the segment 0.4 <= y <= 0.6 of the left side (a wall elsewhere) into a
+    lake over a bump, symmetric in y: the booked inflow is q times the segment's particles'
+    width times t (to ``within``: the 1D ghost rule imposes q on the ghost, not on the face;
+    at order 2 the jet's gradient at the inlet adds 1 %), the flow stays mirror-symmetric to
+    round-off, the mass balance closes, and a segment spanning the whole side is the plain
+    side to the bit."""
+    def bed(x, y):               # mirror-symmetric in y to the bit
+        z = 0.1 * np.exp(-((x - 1.0) ** 2 + (y - 0.5) ** 2) / 0.05)
+        return 0.5 * (z + z[:, ::-1])
+    kw = dict(h0=lambda x, y: 0.5 - bed(x, y), topography=bed, order=order)
+    sim = Simulation2D(((0, 2), (0, 1)), (40, 20), bc={"left": {"discharge": 0.2, "segment": (0.4, 0.6)},
+                                                       "right": {"height": 0.5}}, **kw).run(1.0)
+    st, booked = sim.state(), sim.mass_balance()
+    assert booked["inflow_left"] == pytest.approx(0.2 * 4 * sim.dy * 1.0, rel=within)   # y = 0.425 .. 0.575
+    assert abs(booked["residual"]) <= 1e-14 * booked["now"]
+    assert np.all(st["hu"][0, 8:12] > 0.18) and np.abs(st["hu"][0, :6]).max() < 0.02
+    for key, sign in (("h", 1), ("hu", 1), ("hv", -1)):
+        assert np.abs(st[key] - sign * st[key][:, ::-1]).max() <= 1e-14, key
+    plain = Simulation2D(((0, 2), (0, 1)), (40, 20), bc={"left": {"discharge": 0.2}}, **kw).run(0.2)
+    whole = Simulation2D(((0, 2), (0, 1)), (40, 20),
+                         bc={"left": {"discharge": 0.2, "segment": (-1.0, 2.0)}}, **kw).run(0.2)
+    for key in ("h", "hu", "hv"):
+        assert np.array_equal(plain.state()[key], whole.state()[key])
+
+
+@pytest.mark.parametrize("bc, words", [
+    ({"left": {"segment": (0.2, 0.4)}}, r"segment needs a discharge, a height or both"),
+    ({"top": {"discharge": 0.1, "segment": (0.4, 0.2)}}, r"finite a < b"),
+    ({"top": {"discharge": 0.1, "segment": "ab"}}, r"segment must be a pair"),
+    ({"bottom": {"height": 0.3, "segment": (0.51, 0.52)}}, r"holds no particle of the side"),
+])
+def test_bad_segments_are_refused_by_name(bc, words):
+    with pytest.raises(ValueError, match=words):
+        Simulation2D(((0.0, 1.0), (0.0, 1.0)), (10, 10), bc=bc)
 
 
 @pytest.mark.parametrize("order", [2, pytest.param(1, marks=pytest.mark.heavy)])

@@ -56,6 +56,21 @@ def test_a_case_with_friction_rain_and_infiltration_books_them(tmp_path, capsys)
     assert balance["relative"] <= 1e-13
 
 
+def test_a_case_with_a_hydrograph_through_a_gap_books_it(tmp_path):
+    """``bc = {left = {discharge = "hydro.csv", segment = [a, b]}}``: the hydrograph enters
+    through the gap's particles only (a wall elsewhere), its volume booked (the table's
+    integral times the gap's width, within 2 % at order 2), the segment in the run's record."""
+    (tmp_path / "hydro.csv").write_text("t,discharge\n0,0\n0.025,0.4\n0.05,0.1\n")
+    text = BASE + 'bc = {left = {discharge = "hydro.csv", segment = [-0.5, 0.5]}}\n'
+    out = run(tmp_path, write(tmp_path, text))
+    record = json.loads((out / "c.json").read_text())
+    assert record["bc"]["left"] == {"discharge": "series", "segment": [-0.5, 0.5]}
+    width = 6 * 2.0 / 12                 # the particles at y = -5/12 .. 5/12
+    volume = 0.5 * 0.025 * 0.4 + 0.5 * 0.025 * (0.4 + 0.1)
+    assert record["mass_balance"]["inflow_left"] == pytest.approx(volume * width, rel=2e-2)
+    assert record["mass_balance"]["relative"] <= 1e-13
+
+
 @pytest.mark.parametrize("name, extra", [
     ("partial_dam_break", ["--n", "24", "--t-end", "0.5"]),          # open side, an emerged dam
     ("leveque_2d", ["--n", "20,10", "--t-end", "0.02"]),             # transmissive all round

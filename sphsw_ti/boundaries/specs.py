@@ -43,12 +43,15 @@ EVENTS = {
 @dataclass(frozen=True)
 class BoundarySpec:
     """One side's compile-time kind; ``q``/``h`` the constant values (0 where a series is
-    given: ``q_series``/``h_series``, the values then come from the lattice's tables)."""
+    given: ``q_series``/``h_series``, the values then come from the lattice's tables);
+    ``segment``: in the plane, the ``(a, b)`` of the side's coordinate the valued side holds
+    on (a wall elsewhere), ``None`` for the whole side (a 1D end is never a segment)."""
     kind: int
     q: float = 0.0
     h: float = 0.0
     q_series: bool = False
     h_series: bool = False
+    segment: object = None
 
     @property
     def label(self):
@@ -61,6 +64,8 @@ class BoundarySpec:
             out["discharge"] = "series" if self.q_series else self.q
         if self.kind in (HEIGHT, DISCHARGE_HEIGHT):
             out["height"] = "series" if self.h_series else self.h
+        if self.segment is not None:
+            out["segment"] = list(self.segment)
         return out
 
     @property

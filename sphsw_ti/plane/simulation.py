@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import taichi as ti
@@ -66,9 +66,11 @@ def parse_sides_series(bc, *, base=None) -> tuple:
     both (``q`` per unit width along +x on the left and right sides, +y on the bottom and
     top); each value a number or in time, as the 1D ends take it (``boundaries.series``: a
     table ``[(t, v), ...]``, a CSV file read from ``base``, a callable of ``t``), the same
-    value all along the side."""
+    value all along the side, or with ``"segment": (a, b)`` on the particles whose coordinate
+    along the side (``y`` on the left and right, ``x`` on the bottom and top) lies in
+    ``[a, b]``, a wall elsewhere (an inflow through a gap, a breach, an outlet)."""
     if isinstance(bc, str) or (isinstance(bc, dict) and bc
-                               and set(bc) <= {"discharge", "height"}):
+                               and set(bc) <= {"discharge", "height", "segment"}):
         bc = {side: bc for side in SIDES_2D}
     if not isinstance(bc, dict):
         raise ValueError(f"bc must be a side spec or a dict of {list(SIDES_2D)}, got {shown(bc)}")
@@ -77,13 +79,47 @@ def parse_sides_series(bc, *, base=None) -> tuple:
         raise ValueError(f"bc: unknown side {unknown[0]!r}; allowed: {list(SIDES_2D)}")
     out, in_time = {}, {}
     for side in SIDES_2D:
-        spec, series = _parse_side(bc.get(side, "wall"), side, base)
-        out[side] = spec
+        given = bc.get(side, "wall")
+        segment = None
+        if isinstance(given, dict) and "segment" in given:
+            given = dict(given)
+            segment = _segment(side, given.pop("segment"), given)
+        spec, series = _parse_side(given, side, base)
+        out[side] = spec if segment is None else replace(spec, segment=segment)
         in_time.update({(side, key): value for key, value in series.items()})
     for a, b in (("left", "right"), ("bottom", "top")):
         if (out[a].kind == PERIODIC) != (out[b].kind == PERIODIC):
             raise ValueError(f"bc: {a} and {b} must both be periodic or neither")
     return out, in_time
+
+
+def _segment(side, segment, rest) -> tuple:
+    """``(a, b)``, ``a < b`` finite, of a side that has a discharge or a height."""
+    if not (isinstance(rest, dict) and rest and set(rest) <= {"discharge", "height"}):
+        raise ValueError(f"bc ({side}) segment needs a discharge, a height or both on the side "
+                         f"(the side is a wall beyond the segment); got {shown(rest)}")
+    try:
+        a, b = (float(v) for v in segment)
+    except (TypeError, ValueError):
+        raise ValueError(f"bc ({side}) segment must be a pair (a, b) of numbers along the side, "
+                         f"got {shown(segment)}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a < b):
+        raise ValueError(f"bc ({side}) segment must be (a, b) with finite a < b, got {shown(segment)}")
+    return (a, b)
+
+
+def segment_range(side, segment, along) -> tuple:
+    """The particles ``[lo, hi)`` of a side whose coordinate ``along`` (increasing) lies in the
+    ``segment = (a, b)``; ``(0, len(along))`` for ``None``."""
+    if segment is None:
+        return 0, len(along)
+    a, b = segment
+    lo, hi = int(np.searchsorted(along, a, "left")), int(np.searchsorted(along, b, "right"))
+    if lo >= hi:
+        raise ValueError(f"bc ({side}) segment ({a:g}, {b:g}) holds no particle of the side: "
+                         f"its particles lie at {along[0]:g} ... {along[-1]:g}, "
+                         f"{along[1] - along[0]:g} apart")
+    return lo, hi
 
 
 @dataclass(frozen=True)
@@ -173,6 +209,7 @@ class Simulation2D:
         real = {"f64": ti.f64, "f32": ti.f32}[options.dtype]
         self._np_real = np.float64 if options.dtype == "f64" else np.float32
         G, K = lattice.ghost_width(options.order), lattice.reach
+        self._G = G
         # a tree of the same shape a dropped scene left, with the solvers compiled on it
         self._fields = fld = PLANE_POOL.acquire(shape=lattice.shape, G=G, dtype=options.dtype,
                                                 directions=directions)
@@ -185,14 +222,19 @@ class Simulation2D:
         self._source_fields = None if spec is None else fields_for(fld, spec.rain_steps)
         bound_factor = choices.bound_sum([1.0])
         specs = tuple(self.bc[side] for side in SIDES_2D)
-        key = (choices, specs, pairs, bound_factor, spec, self.solid is not None,
+        # the particles [lo, hi) of each side its open rule holds on (a wall beyond)
+        self._segments = {side: segment_range(side, self.bc[side].segment,
+                                              Y[0, :] if side in ("left", "right") else X[:, 0])
+                          for side in SIDES_2D}
+        segments = tuple(self._segments[side] for side in SIDES_2D)
+        key = (choices, specs, segments, pairs, bound_factor, spec, self.solid is not None,
                self._far_is_edge)
         self._solver = fld.solvers.get(key)
         if self._solver is None:
             terms = None if spec is None else SourceTerms(fld, spec, self._source_fields,
                                                           STAGE_WEIGHTS[integrator])
             self._solver = fld.solvers[key] = PlaneSolver(
-                fld, choices, specs, pairs, bound_factor, terms,
+                fld, choices, specs, pairs, bound_factor, terms, segments=segments,
                 obstacles=self.solid is not None, far_is_edge=self._far_is_edge)
         solid = np.zeros(lattice.shape) if self.solid is None else self.solid.astype(float)
         fld.solid.from_numpy(self._padded(solid).astype(np.uint8))
@@ -217,9 +259,10 @@ class Simulation2D:
     # ------------------------------------------------------------------ state
     def _padded(self, arr, sign=(1.0, 1.0)):
         """``arr`` (nx, ny) with ``G`` ghosts a side: mirrored at walls (times ``sign`` per axis),
-        wrapped on periodic axes, the edge's values at open sides; corners as the axes give
-        them (x first)."""
-        G = self._fields.G
+        wrapped on periodic axes, the edge's values at open sides (on an open segment's
+        particles, ``self._segments``; mirrored beyond it); corners as the axes give them (x
+        first)."""
+        G = self._G
         out = np.asarray(arr, dtype=np.float64)
         for axis, (lo, hi) in enumerate((("left", "right"), ("bottom", "top"))):
             out = np.moveaxis(out, axis, 0)
@@ -231,7 +274,14 @@ class Simulation2D:
                 elif kind == WALL:
                     block = sign[axis] * block
                 else:
-                    block = np.repeat(out[:1] if side == lo else out[-1:], G, axis=0)
+                    edge = np.repeat(out[:1] if side == lo else out[-1:], G, axis=0)
+                    a, b = self._segments[side]
+                    if (a, b) != (0, self.shape[1 - axis]):     # lines along x padded by then
+                        block = sign[axis] * block
+                        shift = 0 if axis == 0 else G
+                        block[:, a + shift:b + shift] = edge[:, a + shift:b + shift]
+                    else:
+                        block = edge
                 parts.append(block)
             out = np.moveaxis(np.concatenate([parts[0], out, parts[1]]), 0, axis)
         return out.astype(self._np_real)

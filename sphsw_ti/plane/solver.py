@@ -101,8 +101,15 @@ class PlaneSolver:
     on the edge particle's normal state, the tangential velocity kept, flat ghosts)."""
 
     def __init__(self, fields, choices, specs, directions, bound_factor, sources=None,
-                 obstacles=False, far_is_edge=False):
+                 obstacles=False, far_is_edge=False, segments=None):
         self.fields = fields
+        # per side the edge particles [lo, hi) its open rule holds on (a wall beyond), or
+        # None where it holds on the whole side
+        along = (self.fields.shape[1],) * 2 + (self.fields.shape[0],) * 2
+        ranges = tuple((0, n) if seg is None else tuple(int(v) for v in seg)
+                       for seg, n in zip(segments or (None,) * 4, along))
+        self.whole_side = tuple(r == (0, n) for r, n in zip(ranges, along))
+        self.segment_range = ranges
         # transmissive sides open onto their edge particles' current state (no far field)
         self.far_is_edge = bool(far_is_edge)
         self.obstacles = bool(obstacles)       # solid particles (``fields.solid``) compiled in
@@ -404,18 +411,34 @@ class PlaneSolver:
         for c, m in ti.ndrange(across, G):
             for end in ti.static(range(2)):
                 kind = ti.static(self.kinds[2 * axis + end])
+                whole = ti.static(self.whole_side[2 * axis + end])
+                lo, hi = ti.static(self.segment_range[2 * axis + end])
                 ghost = self._index(axis, -1 - m if end == 0 else n + m, c)
                 if ti.static(kind == WALL or kind == PERIODIC):
-                    src_at = m if end == 0 else n - 1 - m
-                    sign = self.real(-1.0)
-                    if ti.static(kind == PERIODIC):
-                        src_at, sign = (n - 1 - m if end == 0 else m), self.real(1.0)
-                    src = self._index(axis, src_at, c)
-                    f.h[ghost] = f.h[src]
-                    normal[ghost] = sign * normal[src]
-                    tangent[ghost] = tangent[src]
-                else:
+                    self._copy_ghost(axis, end, ghost, c, m, kind == PERIODIC)
+                elif ti.static(whole):
                     self._open_ghost(axis, end, ghost, c)
+                elif lo <= c < hi:
+                    self._open_ghost(axis, end, ghost, c)
+                else:                          # beyond the open segment: a wall
+                    self._copy_ghost(axis, end, ghost, c, m, False)
+
+    @ti.func
+    def _copy_ghost(self, axis: ti.template(), end: ti.template(), ghost, c, m,
+                    periodic: ti.template()):
+        """A wall's ghost (the mirror particle, normal discharge reversed) or a period's (the
+        other side's particle)."""
+        f = self.fields
+        n = ti.static(self.nx if axis == 0 else self.ny)
+        normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
+        src_at = m if end == 0 else n - 1 - m
+        sign = self.real(-1.0)
+        if ti.static(periodic):
+            src_at, sign = (n - 1 - m if end == 0 else m), self.real(1.0)
+        src = self._index(axis, src_at, c)
+        f.h[ghost] = f.h[src]
+        normal[ghost] = sign * normal[src]
+        tangent[ghost] = tangent[src]
 
     @ti.func
     def _open_ghost(self, axis: ti.template(), end: ti.template(), ghost, c):
