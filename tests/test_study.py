@@ -1,6 +1,7 @@
 """``sphsw sweep``: parameter specs and designs, a Stoker sweep whose errors stay within the
 single run's bound (and equal its bits), bad input refused with no partial table, and Dask: a
 LocalCluster sweep with one worker killed mid-run gives the in-process table, retries marked."""
+import dataclasses
 import functools
 import os
 import signal
@@ -79,6 +80,52 @@ def test_stoker_sweep_within_single_run_bound(tmp_path):
     assert np.all(np.diff([float(r["gauge1_h_max"]) for r in rows]) > 0)
 
 
+def test_a_2d_sweep_is_its_members_runs(tmp_path):
+    """A sweep of a 2D case (``run_plane_batch``): each member the bits of ``sphsw run`` of
+    its case (state, errors, steps, gauges at points), the shoreline column of Thacker's
+    problem, and a member that cannot run (a fixed dt above the positivity bound) marked
+    failed with the reason while the others run on."""
+    path = tmp_path / "bowl.toml"
+    path.write_text(cases.find("thacker_planar_paraboloid").read_text().replace(
+        "n = [100, 100]", "n = [24, 24]\nt_end = 0.5\noutput_times = [0.25, 0.5]")
+        + "[gauges]\npoints = [[2.0, 2.0], [2.6, 2.2]]\nevery = 0.1\n")
+    rc = cli.main(["sweep", str(path), "--param", "eta=0.3,0.5", "--param", "dt=0.0004,0.5",
+                   "--out", str(tmp_path), "--no-progress"])
+    assert rc == 1                                   # a member failed
+    rows = _read_table(tmp_path / "bowl_sweep.csv")
+    assert [r["status"] for r in rows[::2]] == ["ok", "ok"]
+    for r in rows[1::2]:
+        assert r["status"].startswith("failed: ValueError: dt=0.5 is above the positivity bound")
+    data = np.load(tmp_path / "bowl_sweep.npz")
+    assert data["h"].shape == (4, 2, 24, 24) and data["hv"].shape == (4, 2, 24, 24)
+    assert np.all(np.isnan(data["h"][1])) and data["gauge_points"].shape == (2, 2)
+    case = cases.load(path)
+    single = runner.run_plane_case(dataclasses.replace(
+        case, parameters={**case.parameters, "eta": 0.5}, options=case.options.replace(dt=0.0004)))
+    assert rows[2]["status"] == "ok" and int(rows[2]["steps"]) == single["steps"]
+    for k, st in enumerate(single["snapshots"]):
+        for name in ("h", "hu", "hv"):
+            assert np.array_equal(data[name][2, k], st[name])
+    assert float(rows[2]["L1"]) == single["errors"][-1]["L1"]
+    assert float(rows[2]["shoreline"]) == single["errors"][-1]["shoreline"]
+    assert np.array_equal(data["gauge_h"][2], single["gauges"]["h"])
+    assert float(rows[2]["gauge1_h_max"]) == single["gauges"]["h"][:, 1].max()
+    assert float(rows[2]["mass_drift"]) <= 1e-13
+
+
+@pytest.mark.parametrize("params, text", [
+    (["eta=0.5,-1"], r"member 1 \(eta=-1\): .*parameter 'eta' must be > 0"),
+    (["balance=rest,moving"], r"member 1 \(balance='moving'\): .*balance='moving' is not built in the plane"),
+    (["etta=1"], r"unknown parameter 'etta' for case 'thacker_planar_paraboloid'; allowed: problem "
+                 r"parameters \['a', 'h0', 'eta', 'L'\]"),
+])
+def test_bad_2d_sweeps_run_no_member(tmp_path, params, text, monkeypatch):
+    monkeypatch.setattr(study, "run_batch", _must_not_run)
+    with pytest.raises(study.StudyError, match=text):
+        study.sweep("thacker_planar_paraboloid", params, out=tmp_path / "o", progress=False)
+    assert not (tmp_path / "o").exists()
+
+
 def _read_table(path):
     import csv
     with open(path, newline="") as fh:
@@ -138,8 +185,9 @@ def _same_table(a, b):
     for ra, rb in zip(a["rows"], b["rows"]):
         for key in ("member", "status", "batch", *FLOAT_KEYS, *a["names"]):
             assert repr(ra[key]) == repr(rb[key]), (ra["member"], key, ra[key], rb[key])
-    for name in ("h", "hu", "errors", "Z"):
-        assert np.array_equal(a["arrays"][name], b["arrays"][name], equal_nan=True), name
+    for name in ("h", "hu", "hv", "errors", "Z"):
+        if name in a["arrays"] or name in b["arrays"]:       # hv: 2D sweeps
+            assert np.array_equal(a["arrays"][name], b["arrays"][name], equal_nan=True), name
 
 
 def _cluster_sweep(count, batch, tmp_path, kill):
@@ -179,4 +227,24 @@ def test_cluster_sweep_survives_a_killed_worker(tmp_path):
 def test_cluster_200_members_match_in_process(tmp_path):
     _, _, local, remote = _cluster_sweep(200, 25, tmp_path, kill=False)
     assert len(remote["rows"]) == 200 and not any(r["retried"] for r in remote["rows"])
+    _same_table(local, remote)
+
+
+@pytest.mark.heavy
+@pytest.mark.dask
+def test_a_2d_cluster_sweep_is_the_in_process_one():
+    """Thacker's planar paraboloid (24 x 24) over four eta, one member a batch, on 2 Dask
+    workers: the in-process table and states, bit for bit."""
+    pytest.importorskip("distributed")
+    case = dataclasses.replace(cases.load(cases.find("thacker_planar_paraboloid")), n=(24, 24),
+                               t_end=0.5, output_times=[0.25, 0.5])
+    points = study.design([study.parse_param("eta=0.3,0.4,0.5,0.6")])
+    local = study.run_sweep(case, points, batch=1)
+    client = study.connect(workers=2)
+    try:
+        remote = study.run_sweep(case, points, batch=1, client=client)
+    finally:
+        client.close()
+        client.cluster.close()
+    assert all(r["status"] == "ok" for r in remote["rows"])
     _same_table(local, remote)

@@ -269,9 +269,6 @@ def cmd_sweep(args) -> int:
     try:
         path = cases.find(args.case)
         case = cases.load(path, allow_code=args.allow_code, force=args.force)
-        if case.dimension == 2:
-            return _fail(f"sphsw sweep runs 1D cases; {case.name} is 2D (the plane has no "
-                         f"ensembles yet)")
         _quiet_taichi(case.options.arch)
         table, states, result = study.sweep(
             args.case, args.param, samples=args.samples, seed=args.seed, batch=args.batch,

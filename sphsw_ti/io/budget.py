@@ -56,6 +56,15 @@ def sweep_bytes(members: int, n: int, snapshots: int, gauge_samples: float = 0.0
     return float(members) * per
 
 
+def plane_sweep_bytes(members: int, n, snapshots: int, gauge_samples: float = 0.0) -> float:
+    """The same for a sweep of 2D cases on ``n = (nx, ny)``: the members run one after the
+    other (one scene's ``PLANE_PARTICLE_BYTES`` a cell at a time), each keeping ``h, hu,
+    hv`` at its output times and its bed (float64: 8 bytes each), its row and gauges."""
+    cells = float(n[0]) * float(n[1])
+    per = cells * 8.0 * (3 * snapshots + 1) + MEMBER_ROW_BYTES + 32.0 * gauge_samples
+    return float(members) * per + cells * PLANE_PARTICLE_BYTES
+
+
 def check_memory(what: str, need: float, *, force: bool = False, hint: str = ""):
     """Refuse (``ValueError``) ``need`` bytes over ``MAX_MEMORY`` unless ``force``, and over the
     available memory in any case; ``what`` says what needs them (``"n=2e8 with 3 output

@@ -14,7 +14,8 @@ list by picking one of its values, a range ``a:b`` (``k`` ignored) uniformly in 
 distribution from itself (its ``k`` ignored).
 
 Members run in batches, each one ``Ensemble`` (members of one batch share the lattice and
-compile-time options; a sweep over such an option makes one group per value). Batches run in
+compile-time options; a sweep over such an option makes one group per value); the members of
+a 2D case run one ``Simulation2D`` after the other (``run_plane_batch``). Batches run in
 this process, or with ``workers``/``scheduler`` as Dask tasks (``dask.distributed``; the
 ``cluster`` extra), each task one batch, so a worker compiles once and reuses the kernels; a
 batch whose worker died is run again (Dask reschedules it) and its members are marked
@@ -44,8 +45,9 @@ import numpy as np
 
 from ..boundaries.series import read_table
 from ..discretization.particles import particles_for
-from ..io import budget, cases, problems, runner
+from ..io import budget, cases, plane_problems, problems, runner
 from ..io.results import Staged, check_output_dir
+from ..plane.lattice import SIDES_2D
 from ..run import ensemble
 from ..run.ensemble import Ensemble
 from ..run.options import Options
@@ -202,8 +204,12 @@ def check_memory(case, members: int, *, force=False):
     _, times, _ = runner.output_times(case)
     samples = 0.0
     if case.gauges and case.gauges.get("every"):
-        samples = budget.gauge_records(times[-1], case.gauges["every"]) * len(case.gauges["x"])
-    need = budget.sweep_bytes(members, case.n, len(times), samples)
+        where = case.gauges["points" if case.dimension == 2 else "x"]
+        samples = budget.gauge_records(times[-1], case.gauges["every"]) * len(where)
+    if case.dimension == 2:
+        need = budget.plane_sweep_bytes(members, case.n, len(times), samples)
+    else:
+        need = budget.sweep_bytes(members, case.n, len(times), samples)
     try:
         budget.check_memory(f"a sweep of {members} members at n={case.n} with {len(times)} "
                             f"output times", need, force=force,
@@ -234,7 +240,8 @@ def design(params, *, samples=None, seed=0) -> list[dict]:
 # ------------------------------------------------------------------ members of a case
 def allowed_names(case) -> tuple[list, list]:
     """``(problem parameters, solver options)`` a sweep may vary."""
-    factory = problems.resolve(case.problem, allow_code=case.allow_code)
+    known = plane_problems.PROBLEMS if case.dimension == 2 else None
+    factory = problems.resolve(case.problem, allow_code=case.allow_code, known=known)
     try:
         params = inspect.signature(factory).parameters
         prob = [p for p in params if p != "g" and params[p].kind in (
@@ -276,7 +283,8 @@ def member_spec(case) -> dict:
 def _group_key(case):
     """Members with the same key share an ensemble (cfl and max_retries are per member)."""
     o = case.options.replace(cfl=Options().cfl, max_retries=Options().max_retries)
-    where = case.particle_keywords()      # [particles]: positions by their bytes
+    # [particles]: positions by their bytes (the plane: its lattice only)
+    where = case.particle_keywords() if case.dimension == 1 else {}
     return (case.n, case.domain, o, case.base,
             tuple(sorted((k, v.tobytes() if isinstance(v, np.ndarray) else repr(v))
                          for k, v in where.items())))
@@ -300,6 +308,8 @@ def _inline_tables(bc, base):
                 value = read_table(path, "bc", key)
             out[key] = value
         return out
+    if isinstance(bc, dict) and set(bc) <= set(SIDES_2D):       # the plane's sides
+        return {name: side(spec) for name, spec in bc.items()}
     if isinstance(bc, (str, dict)):
         return side(bc)
     return [side(spec) for spec in bc]
@@ -317,6 +327,10 @@ def validate(case, points) -> list:
             mc = member_case(case, point)
             mc = dataclasses.replace(mc, bc=_inline_tables(mc.bc, mc.base))
             mc.check_lattice()
+            if mc.dimension == 2:         # every input checked as a run checks it
+                mc.simulation()           # (its fields back to the pool: nothing compiled)
+                out.append(mc)
+                continue
             key = _group_key(mc)
             if key not in lattices:
                 o = mc.options
@@ -349,9 +363,12 @@ def batches(member_cases, size) -> list[list[int]]:
 # ------------------------------------------------------------------ one batch
 def run_batch(member_cases, indices, capacity, progress=None) -> dict:
     """Run the members ``indices`` of ``member_cases`` as one ``Ensemble``; returns their
-    rows and arrays (``rows``, ``h``, ``hu`` at the output times, ``errors``, ``gauges``)."""
+    rows and arrays (``rows``, ``h``, ``hu`` at the output times, ``errors``, ``gauges``).
+    2D members: ``run_plane_batch``."""
     cs = [member_cases[k] for k in indices]
     first = cs[0]
+    if first.dimension == 2:
+        return run_plane_batch(member_cases, indices, progress)
     _, times, _ = runner.output_times(first)
     gauge_at = set()
     if first.gauges and first.gauges.get("every"):
@@ -418,6 +435,72 @@ def run_batch(member_cases, indices, capacity, progress=None) -> dict:
                          "h": np.stack([r[1] for r in g_rows], axis=1),
                          "hu": np.stack([r[2] for r in g_rows], axis=1),
                          "H": np.stack([r[3] for r in g_rows], axis=1)}
+    return out
+
+
+def run_plane_batch(member_cases, indices, progress=None) -> dict:
+    """The 2D members ``indices``, one ``Simulation2D`` after the other through
+    ``runner.run_plane_case`` (the path of ``sphsw run``; members of one lattice shape reuse
+    the fields and kernels of the one before, ``PLANE_POOL``): the rows and
+    arrays of ``run_batch``, with ``hv`` and the particles' ``y``, the shoreline's offset
+    where the problem knows it, gauges at points. A member that raises is marked ``failed``
+    with the reason (its arrays NaN); the others run on."""
+    cs = [member_cases[k] for k in indices]
+    _, times, _ = runner.output_times(cs[0])
+    shape, count = tuple(cs[0].n), len(times)
+    arrays = {name: np.full((len(cs), count) + shape, np.nan) for name in ("h", "hu", "hv")}
+    arrays["Z"] = np.full((len(cs),) + shape, np.nan)
+    errors = np.full((len(cs), count, 2), np.nan)
+    rows, gauge_rows, x = [], {}, None
+    shore = cs[0].setup().shore is not None         # a column for every member, or for none
+    for k, (member, mc) in enumerate(zip(indices, cs)):
+        start = time.perf_counter()
+        row = {"member": member, "status": "ok", "t": math.nan, "steps": 0, "rejections": 0,
+               "wall_s": math.nan, "mass_drift": math.nan, "L1": math.nan, "Linf": math.nan,
+               **({"shoreline": math.nan} if shore else {})}
+        try:
+            res = runner.run_plane_case(mc)
+        except Exception as exc:        # a member's failure is its row's, the sweep runs on
+            row["status"] = f"failed: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            res = None
+        if res is not None:
+            snaps = res["snapshots"]
+            for name in ("h", "hu", "hv"):
+                arrays[name][k] = np.stack([st[name] for st in snaps])
+            arrays["Z"][k] = snaps[-1]["Z"]
+            x, y = snaps[-1]["x"], snaps[-1]["y"]
+            row.update(t=float(snaps[-1]["t"]), steps=int(res["steps"]),
+                       mass_drift=float(res["mass_balance"]["relative"]))
+            for j, e in enumerate(res["errors"]):
+                errors[k, j] = (e["L1"], e["Linf"])
+            if res["errors"]:
+                row.update(L1=res["errors"][-1]["L1"], Linf=res["errors"][-1]["Linf"])
+                if shore:
+                    row["shoreline"] = res["errors"][-1].get("shoreline", math.nan)
+            if not all(np.all(np.isfinite(st["h"])) for st in snaps):
+                row["status"] = "failed: a non-finite depth"
+            if "gauges" in res:
+                gauge_rows[k] = res["gauges"]
+        row["wall_s"] = time.perf_counter() - start
+        rows.append(row)
+        if progress is not None:
+            progress((k + 1) / len(cs))
+    if x is None:                       # every member failed: the lattice's positions
+        X, Y = cs[0].check_lattice().grid()
+        x, y = X, Y
+    out = {"indices": list(indices), "rows": rows, **arrays, "errors": errors, "x": x, "y": y,
+           "times": np.array(times)}
+    if gauge_rows:
+        first = next(iter(gauge_rows.values()))
+        samples = max(len(g["t"]) for g in gauge_rows.values())
+        g_out = {"points": np.stack([first["x"], first["y"]], axis=1)}
+        for name in ("t", "h", "hu", "hv", "H"):
+            tail = () if name == "t" else (first["x"].size,)
+            arr = np.full((len(cs), samples) + tail, np.nan)
+            for k, g in gauge_rows.items():
+                arr[k, :len(g["t"])] = g[name]
+            g_out[name] = arr
+        out["gauges"] = g_out
     return out
 
 
@@ -607,20 +690,31 @@ def _assemble(points, results, starts, m) -> dict:
         retried = starts.get(out["batch"], 1) > 1
         for k, row in zip(out["indices"], out["rows"]):
             rows[k] = {**row, "retried": int(retried), "batch": out["batch"]}
-        for name in ("h", "hu", "errors", "Z"):
+        for name in ("h", "hu", "hv", "errors", "Z"):
+            if name not in out:               # hv: 2D members only
+                continue
             arr = out[name]
             if name not in arrays:
                 arrays[name] = np.full((m,) + arr.shape[1:], np.nan)
             arrays[name][out["indices"]] = arr
         if "gauges" in out:
-            for name in ("t", "h", "hu", "H"):
+            where = "points" if "points" in out["gauges"] else "x"
+            for name in ("t", "h", "hu", "hv", "H"):
+                if name not in out["gauges"]:
+                    continue
                 key = f"gauge_{name}"
                 arr = out["gauges"][name]
                 if key not in arrays:
                     arrays[key] = np.full((m,) + arr.shape[1:], np.nan)
-                arrays[key][out["indices"]] = arr
-            arrays["gauge_x"] = out["gauges"]["x"]
+                elif arrays[key].shape[1] < arr.shape[1]:       # 2D batches: more samples
+                    wider = np.full((m,) + arr.shape[1:], np.nan)
+                    wider[:, :arrays[key].shape[1]] = arrays[key]
+                    arrays[key] = wider
+                arrays[key][out["indices"], :arr.shape[1]] = arr
+            arrays[f"gauge_{where}"] = out["gauges"][where]
         arrays["x"], arrays["times"] = out["x"], out["times"]
+        if "y" in out:
+            arrays["y"] = out["y"]
     if any(r is None for r in rows):
         missing = [k for k, r in enumerate(rows) if r is None]
         raise StudyError(f"members {missing[:5]} have no result")
