@@ -142,12 +142,46 @@ def test_a_dam_break_at_any_angle_to_the_lattice_has_the_same_error():
     (dict(mask=True), "mask makes every particle solid"),
     (dict(mask="no/such/image.png"), "mask: no image file"),
     (dict(mask=lambda x, y: x > 0.5, kappa=3.0), "mask needs pairs to the nearest neighbours"),
+    (dict(bc={"left": {"discharge": 1e300}}), r"bc \(left\) discharge must be within"),
+    (dict(bc={"top": {"height": [(0.0, 1.0), (1.0, 1e200)]}}), r"bc \(top\) height must be within"),
 ])
 def test_bad_input_is_refused_by_name(kwargs, words):
     args = dict(domain=((0.0, 1.0), (0.0, 1.0)), n=(20, 20))
     args.update(kwargs)
     with pytest.raises(ValueError, match=words):
         Simulation2D(args.pop("domain"), args.pop("n"), **args)
+
+
+FUZZ_VALUES = [None, "x", -1, 0, 1e308, float("nan"), float("inf"), [1, 2], {"a": 1}, (0.1,),
+               np.zeros((3, 3)), True, 1j, [[0, 1], [1, 0]], "transmissive",
+               {"discharge": "nope"}, {"discharge": 0.1, "segment": [float("nan"), 1]},
+               {"height": 0.3, "segment": (0.2, 0.4, 0.5)}, {"height": -1}, {"discharge": 1e300}]
+FUZZ_KEYS = ["domain", "n", "topography", "h0", "hu0", "hv0", "bc", "mask", "friction", "rain",
+             "infiltration", "far_field", "diagonal", "order", "flux", "limiter", "integrator",
+             "cfl", "dt", "kappa", "g", "dtype", "banks", "bc_base"]
+
+
+@pytest.mark.heavy
+def test_any_typed_value_of_any_keyword_is_refused_by_name_or_runs_finite():
+    """Every keyword of ``Simulation2D`` given each of 20 odd values (types, NaN, Inf, huge,
+    negative, malformed sides): a ``ValueError`` (the parameter's own message), or a scene
+    whose 3 steps stay finite; never another exception. It found a discharge of 1e300 at a
+    side accepted through the API (its fluxes overflowed to NaN; case files refused it)."""
+    odd = []
+    for key in FUZZ_KEYS:
+        for value in FUZZ_VALUES:
+            kw = {"domain": ((0, 1), (0, 1)), "n": (8, 8), key: value}
+            try:
+                sim = Simulation2D(kw.pop("domain"), kw.pop("n"), **kw).run(0.01, max_steps=3)
+            except ValueError:
+                continue
+            except Exception as exc:          # what the test is for
+                odd.append((key, repr(value)[:40], f"{type(exc).__name__}: {exc}"))
+                continue
+            if not all(np.all(np.isfinite(v)) for v in sim.state().values()
+                       if isinstance(v, np.ndarray)):
+                odd.append((key, repr(value)[:40], "a non-finite state"))
+    assert odd == []
 
 
 def test_an_oversized_obstacle_image_and_a_time_behind_are_refused(tmp_path):

@@ -18,7 +18,7 @@ import taichi as ti
 
 from ..boundaries.specs import PERIODIC, WALL, _parse_side
 from ..run.callbacks import call_through, stops_of
-from ..run.scene import Sources, merge_options
+from ..run.scene import Sources, check_bc_magnitudes, merge_options
 from ..run.solver import Choices
 from ..runtime import backend, memory
 from ..scheme.base import depth_thresholds
@@ -184,6 +184,8 @@ class Simulation2D:
         X, Y = lattice.grid()
         self.x, self.y = X, Y
         limit = magnitude_limit(options.g, options.dtype)     # as the 1D Scene's profiles
+        check_bc_magnitudes([self.bc[side] for side in SIDES_2D], self._series, limit,
+                            sides=SIDES_2D)
         Z = plane_profile("topography", topography, X, Y, limit=limit)
         h = plane_profile("h0", h0, X, Y, low=0.0, limit=limit)
         self.solid = None if mask is None else solid_mask(mask, X, Y, lattice.domain)

@@ -49,10 +49,11 @@ def merge_options(options, option_values: dict) -> Options:
     return options
 
 
-def check_bc_magnitudes(bc, series, limit):
+def check_bc_magnitudes(bc, series, limit, sides=SIDES):
     """Each end's discharge and height (constants and table values) within ``+-limit`` (the
-    pair fluxes overflow beyond); a ``ValueError`` names the side and key."""
-    for side, spec in zip(SIDES, bc):
+    pair fluxes overflow beyond); a ``ValueError`` names the side and key. ``bc``: the specs
+    of ``sides`` in order (the plane's: ``plane.lattice.SIDES_2D``)."""
+    for side, spec in zip(sides, bc):
         for key, value in (("discharge", spec.q), ("height", spec.h)):
             s = series.get((side, key))
             peak = s.peak() if s is not None else abs(value)
