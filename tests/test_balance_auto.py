@@ -95,7 +95,7 @@ def test_auto_keeps_the_lake_at_rest_steady_states_and_mass(seed):
         assert sim.mass_balance()["relative"] <= 1e-14
 
 
-@pytest.mark.parametrize("branch", ["sub", "super"])
+@pytest.mark.parametrize("branch", [pytest.param("sub", marks=pytest.mark.heavy), "super"])
 def test_the_default_keeps_a_moving_steady_state_through_open_ends(branch):
     """The default (``balance="auto"``) over a random bed with a step, transmissive ends, 3000
     steps: its continued ghosts lie on the end's steady state (``AutoBalance.steady_ghost``),

@@ -88,6 +88,7 @@ def test_plane_bench_sets_sphsw_beside_pyclaw_against_a_4x_finer_reference(tmp_p
     assert all("final" not in r for r in rows)
 
 
+@pytest.mark.heavy
 def test_without_pyclaw_the_plane_rows_are_sphsw_against_its_own_4x_run(tmp_path, monkeypatch,
                                                                          short):
     monkeypatch.setitem(sys.modules, "clawpack", None)     # import clawpack -> ImportError

@@ -100,6 +100,7 @@ def test_bad_member_is_named_before_any_field(monkeypatch):
         Ensemble([], n=N)
 
 
+@pytest.mark.heavy
 def test_shared_dt_lockstep():
     """``shared_dt``: copies of one scene take its own steps (the same bits); different scenes
     share the smallest step, so all take as many steps as the fastest alone, or more. (One

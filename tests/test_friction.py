@@ -267,6 +267,7 @@ def test_macdonald_transcritical_jump_within_two_spacings():
     assert away_from_jump(st) < 6e-5   # measured 3.0e-5 (1.2e-3 with the flat open-end ghosts before)
 
 
+@pytest.mark.heavy
 def test_sampson_converges():
     case = cases.load(cases.find("sampson"))
     errs = []

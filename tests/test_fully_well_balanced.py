@@ -256,6 +256,7 @@ def _perturbed_bump(n, kind):
     return x, Z, h, hu, h + 0.05 * np.exp(-((x - 6.0) / 0.8) ** 2), bc
 
 
+@pytest.mark.heavy
 def test_order2_perturbed_supercritical_flow_returns_to_the_exact_steady_state():
     """A hump on the supercritical bump flow (order 2) is swept out: the state left behind is the
     exact continuous steady state at the particles (the discrete one is its pointwise

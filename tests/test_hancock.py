@@ -54,6 +54,7 @@ def test_dam_break_onto_a_dry_slope_conserves_mass_and_stays_positive(balance, f
     assert (sim.rejections > 0) == rejected
 
 
+@pytest.mark.heavy
 def test_window_and_particle_sweeps_and_loops_give_the_same_bits():
     rng = np.random.default_rng(5)
     bed = random_bed(rng, 0.4)

@@ -66,6 +66,7 @@ def test_a_case_reads_its_bed_and_hydrograph_and_records_gauges(tmp_path):
     assert summary["gauges"]["records"] == 2 and "residual" in summary["mass_balance"]
 
 
+@pytest.mark.heavy
 def test_gauges_every_k_steps_give_the_bits_of_one_run(tmp_path):
     text = BASE.replace('x = [10.0, 50.0, 90.0]\n', 'x = [10.0, 50.0, 90.0]\nevery_steps = 7\n')
     case = cases.load(_write(tmp_path, text=text))

@@ -82,6 +82,7 @@ def test_lake_at_rest_then_a_wave_leaves_and_the_lake_returns_to_rest(cfg):
         del sim             # its fields (and compiled step) go to the next seed's simulation
 
 
+@pytest.mark.heavy
 def test_the_zero_gradient_drain_of_issue_10_is_gone():
     """Step down into the last particle (5% of the depth) next to a transmissive end, 1e-6
     noise: the zero-gradient ghost lost half the water by t = 50; now the noise leaves."""

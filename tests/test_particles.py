@@ -96,7 +96,7 @@ def test_weights_sum_to_the_domain():
 
 
 # ------------------------------------------------------------------ the invariants
-@pytest.mark.parametrize("make", [jittered, ratio_set])
+@pytest.mark.parametrize("make", [pytest.param(jittered, marks=pytest.mark.heavy), ratio_set])
 def test_lake_at_rest_and_mass_on_random_particles_with_the_defaults(make):
     rng = np.random.default_rng(23)
     x = make(rng, 80)
@@ -107,6 +107,7 @@ def test_lake_at_rest_and_mass_on_random_particles_with_the_defaults(make):
     assert_at_rest(sim, H0)
 
 
+@pytest.mark.heavy
 def test_the_lattice_given_as_positions_is_the_lattice():
     """The irregular operator on the lattice's own positions: the lattice's scheme (omega_i = dx,
     c_k per unit spacing over dx), to round-off, on a moving wet/dry flow."""

@@ -324,6 +324,7 @@ def test_the_plane_picture_shows_water_where_it_is_wet(tmp_path):
     assert list(tmp_path.iterdir()) == [path]
 
 
+@pytest.mark.heavy
 def test_open_sides_of_a_y_invariant_channel_give_the_1d_bits_and_book_the_water():
     """A discharge in on the left, a height out on the right, walls at the bottom and top, at
     order 1 and a fixed dt: every row the bits of the 1D ``Simulation`` with those ends (the
@@ -343,6 +344,7 @@ def test_open_sides_of_a_y_invariant_channel_give_the_1d_bits_and_book_the_water
     assert abs(booked["residual"]) <= 1e-14 * booked["now"]
 
 
+@pytest.mark.heavy
 def test_a_tide_through_an_open_side_follows_the_1d_run_and_books_its_water():
     """A height table in time on the left (a tide over a slope, a dry shore on the right),
     order 1 (the plane's open sides are flat at order 2, the 1D ends continued) at a fixed
@@ -526,6 +528,7 @@ def test_random_scenes_with_sources_stay_finite_positive_and_closed(seed):
     assert_sane_after(random_plane_scene(seed, sources=True))
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("order, friction, rain, infiltration, low", [
     (2, {"darcy": 0.05}, {"times": [0.0, 0.5], "rates": [0.01, "ramp"]}, 0.002, 0.3),
     pytest.param(1, {"manning": 0.03}, 0.01, None, 0.3, marks=pytest.mark.heavy),
@@ -557,6 +560,7 @@ def test_sources_of_a_y_invariant_scene_give_the_1d_bits(order, friction, rain, 
     assert abs(booked["residual"]) <= 1e-13 * booked["now"]       # 667 steps of booking
 
 
+@pytest.mark.heavy
 def test_friction_slows_a_flow_at_any_angle_without_turning_it():
     """A uniform flow at a random angle over a flat periodic bed under Manning friction: the
     discharge vector keeps its direction to round-off, its magnitude follows the exact decay
@@ -610,7 +614,7 @@ def test_random_scenes_around_obstacles_stay_finite_positive_and_closed(seed):
     assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
 
 
-@pytest.mark.parametrize("order, within", [(1, 1e-3), (2, 2e-2)])    # 5.3e-4, 1.2e-2 measured
+@pytest.mark.parametrize("order, within", [pytest.param(1, 1e-3, marks=pytest.mark.heavy), (2, 2e-2)])  # 5.3e-4, 1.2e-2
 def test_an_inflow_through_a_segment_enters_there_only_and_is_booked(order, within):
     """A discharge on the segment 0.4 <= y <= 0.6 of the left side (a wall elsewhere) into a
     lake over a bump, symmetric in y: the booked inflow is q times the segment's particles'
@@ -648,7 +652,8 @@ def test_bad_segments_are_refused_by_name(bc, words):
         Simulation2D(((0.0, 1.0), (0.0, 1.0)), (10, 10), bc=bc)
 
 
-@pytest.mark.parametrize("order", [2, pytest.param(1, marks=pytest.mark.heavy)])
+@pytest.mark.heavy
+@pytest.mark.parametrize("order", [2, 1])
 def test_a_mask_along_a_lattice_line_gives_the_box_walls_bits(order):
     """The right half of the box solid: the left half runs the bits of the half box with a
     wall on its right (a fluid particle's pair with a solid neighbour is its pair with the
@@ -666,7 +671,8 @@ def test_a_mask_along_a_lattice_line_gives_the_box_walls_bits(order):
     assert masked.mass_balance()["residual"] == walled.mass_balance()["residual"]
 
 
-@pytest.mark.parametrize("order", [pytest.param(1, marks=pytest.mark.heavy), 2])
+@pytest.mark.heavy
+@pytest.mark.parametrize("order", [1, 2])
 def test_lake_at_rest_around_random_obstacles(order):
     """A lake at rest over a rough bed with islands and random solid blobs (walls of any
     shape on the lattice): at rest to round-off, mass exact, the obstacles dry."""
@@ -704,6 +710,7 @@ def test_an_image_mask_marks_its_dark_pixels_solid(tmp_path):
     assert np.all(solid[r < 0.15 - 0.01]) and not np.any(solid[r > 0.15 + 0.01])
 
 
+@pytest.mark.heavy
 def test_a_far_field_of_the_edge_lets_a_plane_pulse_run_across_the_sides():
     """A plane pulse across the box meets the bottom and top sides: opening onto the initial
     state there (the default) the sides keep feeding the pulse's water (its level stays

@@ -219,8 +219,8 @@ def test_thacker_case_error_falls_from_n_to_2n(tmp_path):
 
 @pytest.mark.heavy
 def test_random_2d_case_files_load_run_and_close_the_mass_balance(tmp_path):
-    """Random problems, parameters, sides and lattices: each loads, runs a few steps through
-    ``runner.run_case`` with finite ``h >= 0`` and a mass residual at round-off."""
+    """Random problems, parameters, sides (on gaps too) and lattices: each loads, runs a few
+    steps through ``runner.run_case`` with finite ``h >= 0`` and a mass residual at round-off."""
     from sphsw_ti.io import runner
     rng = np.random.default_rng(24)
     kinds = ['"wall"', '"transmissive"', "{discharge = 0.05}", "{height = 0.4}",
@@ -238,8 +238,16 @@ def test_random_2d_case_files_load_run_and_close_the_mass_balance(tmp_path):
         if rng.random() < 0.3:
             sides = 'bc = "periodic"\n'
         else:
-            sides = "bc = {" + ", ".join(f"{s} = {rng.choice(kinds)}" for s in
-                                         ("left", "right", "bottom", "top")) + "}\n"
+            (x0, x1), (y0, y1) = plane_problems.PROBLEMS[problem]().domain
+            chosen = []
+            for s in ("left", "right", "bottom", "top"):
+                kind = str(rng.choice(kinds))
+                if kind.startswith("{") and rng.random() < 0.5:       # on a gap of the side
+                    lo, hi = (y0, y1) if s in ("left", "right") else (x0, x1)
+                    a = lo + rng.uniform(0, 0.6) * (hi - lo)
+                    kind = kind[:-1] + f", segment = [{a!r}, {a + 0.4 * (hi - lo)!r}]}}"
+                chosen.append(f"{s} = {kind}")
+            sides = "bc = {" + ", ".join(chosen) + "}\n"
         n = [int(rng.integers(6, 20)), int(rng.integers(6, 20))]
         text = (f'description = "random {k}"\nproblem = "{problem}"\nn = {n}\n{sides}'
                 f'[solver]\norder = {int(rng.integers(1, 3))}\n[parameters]\n{params}\n')

@@ -138,6 +138,7 @@ def test_river_volume_is_the_pinned_value():
     assert volume == pytest.approx(RIVER_VOLUME, rel=REL), volume
 
 
+@pytest.mark.heavy
 def test_leveque_perturbation_crest_is_the_pinned_value():
     crest = leveque_crest(final("leveque_perturbation"))
     assert crest == pytest.approx(LEVEQUE_CREST, rel=REL), crest

@@ -67,6 +67,7 @@ def test_lake_at_rest_1e6_steps(order):
     assert r["surface_dev"] <= 1e-10 and r["hu_max"] <= 1e-10 and r["mass_drift"] <= 1e-10
 
 
+@pytest.mark.heavy
 def test_thin_film_f64():
     assert not _explain(stress.thin_film(dtype="f64"))
 

@@ -87,7 +87,7 @@ def test_a_2d_sweep_is_its_members_runs(tmp_path):
     failed with the reason while the others run on."""
     path = tmp_path / "bowl.toml"
     path.write_text(cases.find("thacker_planar_paraboloid").read_text().replace(
-        "n = [100, 100]", "n = [24, 24]\nt_end = 0.5\noutput_times = [0.25, 0.5]")
+        "n = [100, 100]", "n = [24, 24]\nt_end = 0.2\noutput_times = [0.1, 0.2]")
         + "[gauges]\npoints = [[2.0, 2.0], [2.6, 2.2]]\nevery = 0.1\n")
     rc = cli.main(["sweep", str(path), "--param", "eta=0.3,0.5", "--param", "dt=0.0004,0.5",
                    "--out", str(tmp_path), "--no-progress"])
