@@ -614,7 +614,8 @@ def test_random_scenes_around_obstacles_stay_finite_positive_and_closed(seed):
     assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
 
 
-@pytest.mark.parametrize("order, within", [pytest.param(1, 1e-3, marks=pytest.mark.heavy), (2, 2e-2)])  # 5.3e-4, 1.2e-2
+@pytest.mark.heavy
+@pytest.mark.parametrize("order, within", [(1, 1e-3), (2, 2e-2)])    # 5.3e-4, 1.2e-2 measured
 def test_an_inflow_through_a_segment_enters_there_only_and_is_booked(order, within):
     """A discharge on the segment 0.4 <= y <= 0.6 of the left side (a wall elsewhere) into a
     lake over a bump, symmetric in y: the booked inflow is q times the segment's particles'
