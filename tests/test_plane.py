@@ -460,9 +460,10 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
         scene["far_field"] = [None, "edge", float(extra.uniform(0.1, 2))][extra.integers(3)]
         pick = np.random.default_rng(seed + 4000)        # open segments of valued sides
         for side, spec in bc.items():
-            if isinstance(spec, dict) and pick.random() < 0.5:
+            if (isinstance(spec, dict) or spec == "transmissive") and pick.random() < 0.5:
                 length = domain[1][1] if side in ("left", "right") else domain[0][1]
                 a = pick.uniform(0, 0.7) * length
+                spec = {"transmissive": True} if spec == "transmissive" else spec
                 bc[side] = {**spec, "segment": (a, a + pick.uniform(0.15, 0.3) * length)}
     if sources:
         extra = np.random.default_rng(seed + 1000)       # the scene above stays the seed's
@@ -642,8 +643,27 @@ def test_an_inflow_through_a_segment_enters_there_only_and_is_booked(order, with
         assert np.array_equal(plain.state()[key], whole.state()[key])
 
 
+def test_a_transmissive_gap_drains_there_only():
+    """A dam break in a box whose right side is open on 0 <= y <= 0.5 only
+    (``{"transmissive": True, "segment": (0, 0.5)}``): water leaves through the gap (booked,
+    the mass closing), the label says the segment, and a gap over the whole side is the plain
+    side to the bit."""
+    kw = dict(h0=lambda x, y: np.where(x < 1.0, 1.0, 0.2))
+    gap = Simulation2D(((0, 2), (0, 1)), (40, 20),
+                       bc={"right": {"transmissive": True, "segment": (0.0, 0.5)}}, **kw).run(0.5)
+    booked = gap.mass_balance()
+    assert booked["inflow_right"] < -0.05 and abs(booked["residual"]) <= 1e-14 * booked["initial"]
+    assert gap.bc["right"].label == {"transmissive": True, "segment": [0.0, 0.5]}
+    whole = Simulation2D(((0, 2), (0, 1)), (40, 20),
+                         bc={"right": {"transmissive": True, "segment": (0.0, 1.0)}}, **kw).run(0.2)
+    plain = Simulation2D(((0, 2), (0, 1)), (40, 20), bc={"right": "transmissive"}, **kw).run(0.2)
+    for key in ("h", "hu", "hv"):
+        assert np.array_equal(whole.state()[key], plain.state()[key])
+
+
 @pytest.mark.parametrize("bc, words", [
     ({"left": {"segment": (0.2, 0.4)}}, r"segment needs a discharge, a height or both"),
+    ({"left": {"transmissive": False, "segment": (0.2, 0.4)}}, r"or transmissive = true"),
     ({"top": {"discharge": 0.1, "segment": (0.4, 0.2)}}, r"finite a < b"),
     ({"top": {"discharge": 0.1, "segment": "ab"}}, r"segment must be a pair"),
     ({"bottom": {"height": 0.3, "segment": (0.51, 0.52)}}, r"holds no particle of the side"),

@@ -57,6 +57,8 @@ class BoundarySpec:
     def label(self):
         """The spec as a user writes it: a name, or ``{name: value}`` (``"series"`` for a
         time series: ``Simulation.bc_labels`` gives the series too)."""
+        if self.kind == TRANSMISSIVE and self.segment is not None:
+            return {"transmissive": True, "segment": list(self.segment)}
         if self.kind in (WALL, PERIODIC, TRANSMISSIVE):
             return {v: k for k, v in _NAMES.items()}[self.kind]
         out = {}

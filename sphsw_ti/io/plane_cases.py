@@ -10,7 +10,8 @@
     bc = "wall"                          # one side for all, or a table of sides:
     # bc = {left = "wall", right = "transmissive", bottom = {discharge = 0.5}, top = {height = 0.8}}
     # (a value may be in time: {height = [[0.0, 0.5], [60.0, 0.7]]} or {height = "tide.csv"};
-    # on a gap only: {discharge = "hydro.csv", segment = [0.4, 0.6]}, a wall elsewhere)
+    # on a gap only: {discharge = "hydro.csv", segment = [0.4, 0.6]} or
+    # {transmissive = true, segment = [0.0, 0.3]}, a wall elsewhere)
     mask = "obstacles.png"               # optional: an image of obstacles over the domain,
                                          # next to the case file (dark pixels are solid)
     [parameters]                         # the problem's keyword arguments
@@ -29,7 +30,8 @@ problem. Sides (``bc``) are ``"wall"``, ``"periodic"`` (both sides of an axis),
 ``"transmissive"``, ``{discharge = q}``, ``{height = h}`` or both (constants or in time; ``q``
 per unit width along +x on the left and right sides, +y on the bottom and top; with
 ``segment = [a, b]`` on the particles whose coordinate along the side lies in ``[a, b]``, a
-wall elsewhere); a side left out of the table is a wall. Every key is checked on load and an unknown one is refused by name; the 1D
+wall elsewhere; ``{transmissive = true, segment = [a, b]}`` an open gap); a side left out of
+the table is a wall. Every key is checked on load and an unknown one is refused by name; the 1D
 keys with no meaning here are refused with the reason (``[particles]``: irregular particles are
 1D; ``[gauges] x``: gauges in the plane are points). ``[friction]``, ``rain`` and
 ``infiltration`` take the 1D forms (``sources.specs``), checked on the lattice on load.

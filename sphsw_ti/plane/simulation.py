@@ -68,9 +68,10 @@ def parse_sides_series(bc, *, base=None) -> tuple:
     table ``[(t, v), ...]``, a CSV file read from ``base``, a callable of ``t``), the same
     value all along the side, or with ``"segment": (a, b)`` on the particles whose coordinate
     along the side (``y`` on the left and right, ``x`` on the bottom and top) lies in
-    ``[a, b]``, a wall elsewhere (an inflow through a gap, a breach, an outlet)."""
+    ``[a, b]``, a wall elsewhere (an inflow through a gap, a breach, an outlet;
+    ``{"transmissive": True, "segment": (a, b)}`` for an open gap)."""
     if isinstance(bc, str) or (isinstance(bc, dict) and bc
-                               and set(bc) <= {"discharge", "height", "segment"}):
+                               and set(bc) <= {"discharge", "height", "segment", "transmissive"}):
         bc = {side: bc for side in SIDES_2D}
     if not isinstance(bc, dict):
         raise ValueError(f"bc must be a side spec or a dict of {list(SIDES_2D)}, got {shown(bc)}")
@@ -84,6 +85,8 @@ def parse_sides_series(bc, *, base=None) -> tuple:
         if isinstance(given, dict) and "segment" in given:
             given = dict(given)
             segment = _segment(side, given.pop("segment"), given)
+            if "transmissive" in given:          # {"transmissive": True, "segment": (a, b)}
+                given = "transmissive"
         spec, series = _parse_side(given, side, base)
         out[side] = spec if segment is None else replace(spec, segment=segment)
         in_time.update({(side, key): value for key, value in series.items()})
@@ -94,10 +97,13 @@ def parse_sides_series(bc, *, base=None) -> tuple:
 
 
 def _segment(side, segment, rest) -> tuple:
-    """``(a, b)``, ``a < b`` finite, of a side that has a discharge or a height."""
-    if not (isinstance(rest, dict) and rest and set(rest) <= {"discharge", "height"}):
-        raise ValueError(f"bc ({side}) segment needs a discharge, a height or both on the side "
-                         f"(the side is a wall beyond the segment); got {shown(rest)}")
+    """``(a, b)``, ``a < b`` finite, of a side that has a discharge, a height or both, or is
+    ``{"transmissive": True}``."""
+    valued = isinstance(rest, dict) and rest and set(rest) <= {"discharge", "height"}
+    if not (valued or rest == {"transmissive": True}):
+        raise ValueError(f"bc ({side}) segment needs a discharge, a height or both on the side, "
+                         f"or transmissive = true (the side is a wall beyond the segment); got "
+                         f"{shown(rest)}")
     try:
         a, b = (float(v) for v in segment)
     except (TypeError, ValueError):
