@@ -234,9 +234,9 @@ def test_thackers_solutions_solve_the_equations(which):
 
 @pytest.mark.heavy
 @pytest.mark.parametrize("which, fraction, low", [
-    ("thacker_paraboloid", 0.25, (1.5, 1.5)),             # measured 1.52, 1.88
-    ("thacker_planar_paraboloid", 1.0, (1.5, 1.5)),       # measured 1.58, 1.67
-    ("thacker_planar_paraboloid", 0.25, (1.3, 1.5)),      # measured 1.40, 1.60
+    ("thacker_paraboloid", 0.25, (1.5, 1.5)),             # measured 1.52, 1.86
+    ("thacker_planar_paraboloid", 1.0, (1.5, 1.5)),       # measured 1.60, 1.67
+    ("thacker_planar_paraboloid", 0.25, (1.3, 1.5)),      # measured 1.39, 1.59
 ])
 def test_thackers_paraboloids_converge(which, fraction, low):
     """Both of Thacker's oscillations (the problems of ``io.plane_problems``) at n = 50, 100,
@@ -641,6 +641,32 @@ def test_an_inflow_through_a_segment_enters_there_only_and_is_booked(order, with
                          bc={"left": {"discharge": 0.2, "segment": (-1.0, 2.0)}}, **kw).run(0.2)
     for key in ("h", "hu", "hv"):
         assert np.array_equal(plain.state()[key], whole.state()[key])
+
+
+@pytest.mark.parametrize("order", [pytest.param(1, marks=pytest.mark.heavy), 2])
+def test_a_callable_inflow_bounds_thin_layers_as_its_constant_does(order):
+    """A discharge into a dry sloping channel given as a callable constant in time: the bits of
+    the constant (the film bound counts a callable's value as each stage meets it; counting only
+    what is known ahead, the front's thin layers were slowed to 0 m/s: other bits, other steps)."""
+    kw = dict(topography=lambda x, y: 0.05 * x, h0=0.0, order=order)
+    const = Simulation2D(((0, 2), (0, 1)), (40, 10), bc={"left": {"discharge": 0.3}}, **kw).run(0.5)
+    called = Simulation2D(((0, 2), (0, 1)), (40, 10),
+                          bc={"left": {"discharge": lambda t: 0.3 + 0.0 * t}}, **kw).run(0.5)
+    assert called.steps == const.steps and called.mass() > 0.1
+    for key in ("h", "hu", "hv"):
+        assert np.array_equal(called.state()[key], const.state()[key])
+
+
+def test_light_rain_on_a_dry_slope_runs_off():
+    """0.5 mm of rain in 50 s on a dry 1:10 slope: the layers stay thinner than the film
+    bound's 1 mm, yet the water runs down (the bound counts the rain's fall from the top of the
+    relief; counting a dry scene's still water only, it was 0 and the layers stood where they
+    fell: 0.54 mm at the foot, 0.49 mm at the top), the mass closing."""
+    sim = Simulation2D(((0, 10), (0, 2)), (40, 8), topography=lambda x, y: 0.1 * x, h0=0.0,
+                       rain=1e-5).run(50.0)
+    h = sim.state()["h"]
+    assert h[:2].mean() > 5e-3 and h[-2:].mean() < 1e-4         # 9.5e-3 and 7.9e-6 measured
+    assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.mass()
 
 
 def test_a_transmissive_gap_drains_there_only():

@@ -31,6 +31,7 @@ from .obstacles import solid_mask
 from .solver import PLANE_POOL, PlaneSolver, cached_reals
 
 DIAGONAL = 0.0      # the share of the diagonal pairs in the gradient (pair_directions)
+THIN = 1e-3         # layers thinner than THIN times the scene's depth scale: the film bound
 
 
 def pair_directions(lattice, diagonal) -> tuple:
@@ -248,16 +249,16 @@ class Simulation2D:
         fld.solid.from_numpy(self._padded(solid).astype(np.uint8))
         # rain on a dry, still scene: the step of a lake as deep as the relief or the water
         # scale (the 1D ``ghosts.step_floor``), else nothing would bound it
-        self._lam_floor = 0.0
+        self._lam_floor, self._rain_depth = 0.0, 0.0
         if spec is not None and spec.rain:
-            depth = max(float(Z.max()) - self.z_datum, h_scale)
-            self._lam_floor = math.sqrt(options.g * depth) * bound_factor * sum(coef)
+            self._rain_depth = max(float(Z.max()) - self.z_datum, h_scale)
+            self._lam_floor = math.sqrt(options.g * self._rain_depth) * bound_factor * sum(coef)
         fld.coef.from_numpy(np.array(coef, dtype=np.float64))
         eps = float(np.finfo(self._np_real).eps)
-        for name, value in {**depth_thresholds(h_scale, real),
+        for name, value in {**depth_thresholds(h_scale, real), "thin_depth": THIN * h_scale,
                             "xbar_tol": 64.0 * eps * sum(coef)}.items():
             getattr(fld, name)[None] = value
-        self._film_speed, self._running = 0.0, False
+        self._film_speed, self._running, self._bound_terms = 0.0, False, (0.0, 0.0)
         self._raise_film_speed(h, hu, hv, Z)
         self._weights = STAGE_WEIGHTS[integrator]
         self._stage_times = stage_times(self._weights)
@@ -297,17 +298,21 @@ class Simulation2D:
     def _raise_film_speed(self, h, hu, hv, Z):
         """``film_speed``, the fastest a film may run: ``max |u| + 2 sqrt(g H_top)``, ``H_top``
         the highest surface above the lowest bed (of the water of this state, or of a height
-        an open side imposes: a constant or a table's highest value plus the highest bed), and
+        an open side imposes: a constant or a table's highest value plus the highest bed; with
+        rain at least the relief or the depth scale, the rain's step floor's lake), and
         at least the speed of the water a discharge side brings (``|q| / h`` with a height,
         else ``(g |q|)^(1/3)``, its critical flow; a table at its peak). The Riemann invariant
         ``u + 2 sqrt(g h)`` bounds a front by the first term on a flat bed (Ritter's front
         runs at ``2 sqrt(g h0)``), water falling from ``H_top`` gains less; a film beyond it
         is one the discretization accelerated (docs/plane.md §1). Values given as callables
-        of ``t`` are not known ahead and do not count. It only rises (``set_state``)."""
+        of ``t`` are not known ahead: they raise it as each stage meets them
+        (``_raise_for_sides``). It only rises (``set_state``)."""
         g, wet = self.options.g, h > 0
         relief = float(Z.max()) - self.z_datum
         H_top = float((h + Z - self.z_datum)[wet].max()) if wet.any() else 0.0
+        H_top = max(H_top, self._rain_depth)     # rain may fall on the highest bed
         u_max = float((np.hypot(hu, hv)[wet] / h[wet]).max()) if wet.any() else 0.0
+        self._bound_terms = (max(u_max, self._bound_terms[0]), relief)   # for _raise_for_sides
         inflow = 0.0
         for side, spec in self.bc.items():
             if not spec.is_open:
@@ -324,10 +329,27 @@ class Simulation2D:
                 H_top = max(H_top, depth + relief)
             if q > 0.0:
                 inflow = max(inflow, q / depth if depth > 0.0 else (g * q) ** (1.0 / 3.0))
-        speed = max(u_max + 2.0 * math.sqrt(g * H_top), inflow)
+        self._raise_to(max(u_max + 2.0 * math.sqrt(g * H_top), inflow))
+
+    def _raise_to(self, speed):
         if speed > self._film_speed:
             self._film_speed = speed
             self._fields.film_speed[None] = speed
+
+    def _raise_for_sides(self, values):
+        """The film bound raised for the callable side values a stage meets (``values``:
+        ``{(side, key): value}``): a height ``h_b`` as a surface ``h_b`` above the highest bed,
+        a discharge ``q`` as water entering at ``|q| / h_b`` (with a height) or at its critical
+        speed ``(g |q|)^(1/3)``, as ``_raise_film_speed`` counts constants and tables."""
+        g = self.options.g
+        u_max, relief = self._bound_terms
+        for side in {side for side, _ in values}:
+            q = abs(values.get((side, "discharge"), self.bc[side].q))
+            depth = values.get((side, "height"), self.bc[side].h)
+            speed = u_max + 2.0 * math.sqrt(g * (depth + relief)) if depth > 0.0 else 0.0
+            if q > 0.0:
+                speed = max(speed, q / depth if depth > 0.0 else (g * q) ** (1.0 / 3.0))
+            self._raise_to(speed)
 
     def _far_field(self, far_field, X, Y, limit):
         """``far_field``: ``h`` or ``(h, hu, hv)`` (profiles as ``h0``) -> the three arrays."""
@@ -440,10 +462,16 @@ class Simulation2D:
         interpolated linearly, held at its ends; a callable called), checked as 1D checks
         them."""
         fld = self._fields
+        now, called = {}, set()
         for (side, key), series in self._series.items():
             value = series(t)
             check_values(f"bc ({side}) {key}", key, np.array([value]), np.array([t]))
             (fld.side_q if key == "discharge" else fld.side_h)[SIDES_2D.index(side)] = value
+            now[(side, key)] = float(value)
+            if series.is_callable:
+                called.add(side)
+        if called:                 # the sides with a callable: their values now
+            self._raise_for_sides({k: v for k, v in now.items() if k[0] in called})
 
     def dt_bound(self) -> float:
         """The largest first-order positive step for the current state."""

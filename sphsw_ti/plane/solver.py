@@ -71,7 +71,7 @@ class PlaneFields:
         fb.dense(ti.i, 4).place(self.side_q, self.side_h)
         for name, kind in (("shore_depth", real), ("dry_eps2", real), ("xbar_tol", real),
                            ("lam", real), ("clipped", ti.f64), ("t", ti.f64), ("dt", ti.f64),
-                           ("film_speed", ti.f64)):
+                           ("film_speed", ti.f64), ("thin_depth", real)):
             setattr(self, name, ti.field(kind))
             fb.place(getattr(self, name))
         self._tree = fb.finalize()
@@ -508,7 +508,7 @@ class PlaneSolver:
         is clipped to 0 with its discharges and booked in ``clipped`` times ``clip_weight``, the
         stage's share of the step's end state (``integrators.clip_weights``). The sources act
         on the forward-Euler values before the blend, as in 1D (``SourceTerms.apply_plane``).
-        A film (``h <= shore_depth``) faster than ``film_speed`` has its discharge vector
+        A thin layer (``h <= thin_depth``) faster than ``film_speed`` has its discharge vector
         shortened to that speed (its direction kept, its depth untouched: docs/plane.md §1)."""
         f = self.fields
         step = self.real(dt)
@@ -531,7 +531,7 @@ class PlaneSolver:
                 if h < 0.0:
                     ti.atomic_add(f.clipped[None], -clip_weight * ti.cast(h, ti.f64))
                 h, hu, hv = self.real(0.0), self.real(0.0), self.real(0.0)
-            elif h <= self.scheme.shore_depth:      # a film: no faster than ``film_speed``
+            elif h <= f.thin_depth[None]:       # a thin layer: no faster than ``film_speed``
                 q2 = hu * hu + hv * hv
                 cap = self.real(f.film_speed[None]) * h
                 if q2 > cap * cap:
