@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import taichi as ti
 
-from ..boundaries.specs import PERIODIC, WALL, _parse_side
+from ..boundaries.specs import PERIODIC, TRANSMISSIVE, WALL, _parse_side
 from ..run.callbacks import call_through, stops_of
 from ..run.scene import Sources, check_bc_magnitudes, merge_options
 from ..run.solver import Choices
@@ -312,6 +312,10 @@ class Simulation2D:
         H_top = float((h + Z - self.z_datum)[wet].max()) if wet.any() else 0.0
         H_top = max(H_top, self._rain_depth)     # rain may fall on the highest bed
         u_max = float((np.hypot(hu, hv)[wet] / h[wet]).max()) if wet.any() else 0.0
+        far_h, far_hu, far_hv = self._far               # what transmissive sides let in
+        if any(spec.kind == TRANSMISSIVE for spec in self.bc.values()) and (far_h > 0).any():
+            far = far_h > 0
+            u_max = max(u_max, float((np.hypot(far_hu, far_hv)[far] / far_h[far]).max()))
         self._bound_terms = (max(u_max, self._bound_terms[0]), relief)   # for _raise_for_sides
         inflow = 0.0
         for side, spec in self.bc.items():
