@@ -218,6 +218,7 @@ def test_generator():
     assert np.allclose(lake + BUMP, 1.0, rtol=0, atol=1e-15)
 
 
+@pytest.mark.heavy
 def test_transcritical_and_sonic_point_stay_finite():
     """Near-critical flow: the exact transcritical bump state (q = 1.53, sonic point at the
     crest, Fr = 1 there) run with balance="moving": no NaN, h > 0, the discharge stays near q.
@@ -330,6 +331,7 @@ def test_step_dam_break_converges_to_the_energy_conserving_solution():
     assert order >= 0.8
 
 
+@pytest.mark.heavy
 def test_order2_near_critical_and_thin_films_stay_finite():
     """Order 2 over random bottoms with dry parts, thin films (1e-9 .. 1e-7) and a band where
     the Froude number is 1 to 1e-9: no NaN, h >= 0, nothing clipped, mass to round-off."""

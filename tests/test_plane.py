@@ -669,6 +669,7 @@ def test_light_rain_on_a_dry_slope_runs_off():
     assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.mass()
 
 
+@pytest.mark.heavy
 def test_a_transmissive_gap_drains_there_only():
     """A dam break in a box whose right side is open on 0 <= y <= 0.5 only
     (``{"transmissive": True, "segment": (0, 0.5)}``): water leaves through the gap (booked,
@@ -778,6 +779,7 @@ def test_a_far_field_of_the_edge_lets_a_plane_pulse_run_across_the_sides():
         Simulation2D(((0.0, 2.0), (0.0, 1.0)), (8, 8), far_field="sea")
 
 
+@pytest.mark.heavy
 def test_a_dropped_scene_hands_its_tree_and_solvers_to_the_next_of_its_shape():
     """Scenes of one shape reuse a dropped scene's fields and the solvers compiled on them
     (``plane.solver.PLANE_POOL``): no new tree, no new compile, and the same bits as the
@@ -821,6 +823,7 @@ def test_films_on_dry_mounds_do_not_outrun_the_water_that_feeds_them():
     assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.mass()
 
 
+@pytest.mark.heavy
 def test_callbacks_and_gauges_land_on_their_times_and_keep_the_bits():
     """``run(callback=, every=)`` lands on each time: a gauge there records the state the same
     run split into ``run(t)`` calls has, the end state is that run's bits, and ``set_state``

@@ -152,6 +152,7 @@ def test_a_1d_domain_with_a_plane_problem_is_refused(tmp_path):
         cases.load(write(tmp_path, text))
 
 
+@pytest.mark.heavy
 def test_view_of_a_2d_case_writes_its_frames_offscreen(tmp_path, capsys):
     """``sphsw view`` of a 2D case is the 3D view (``PlaneViewer``; matplotlib without
     Vulkan): K whole frames offscreen, and the bench line."""

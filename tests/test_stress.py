@@ -51,6 +51,7 @@ def test_lake_at_rest_wet_fast():
     assert r["mass_drift"] <= LAKE_MASS, r
 
 
+@pytest.mark.heavy
 def test_lake_at_rest_emerged_fast():
     # without shore walls (the default before): |H - H0| 4.8e-3, |hu| 3.6e-3 after 2e4 steps
     r = stress.lake_at_rest(20_000, emerged=True)
@@ -77,6 +78,7 @@ def test_thin_film_f32():
     assert not _explain(stress.thin_film(dtype="f32"))
 
 
+@pytest.mark.heavy
 def test_high_froude():
     assert not _explain(stress.high_froude())
 
