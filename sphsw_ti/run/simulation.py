@@ -26,20 +26,7 @@ from . import mass as mass_book
 from .callbacks import call_through, stops_of
 from .options import check_cfl
 from .scene import Scene, merge_options
-from .solver import build, fields_shape, lattice_constants
-
-
-@dataclass(frozen=True)
-class SolverParts:
-    """The scene's compiled parts, for tools that build their own kernels from the solver's
-    ``ti.func`` functions (``bench.profile``'s phase loops): the ``fields`` (and run scalars),
-    the pair ``scheme``, the ``stepper`` (its kernels ``advance_serial``, ``step_parallel``).
-    Read only: writing them bypasses ``set_state`` and the run's checks. ``owner`` keeps the
-    simulation alive while the parts are held."""
-    fields: object
-    scheme: object
-    stepper: object
-    owner: object
+from .solver import SolverParts, build, fields_shape, lattice_constants
 
 
 @dataclass(frozen=True)
@@ -246,7 +233,7 @@ class Simulation:
     @property
     def parts(self) -> SolverParts:
         """The current solver's fields, pair scheme and stepper (instrumentation, read only)."""
-        return SolverParts(self._fields, self.solver.scheme, self.solver.stepper, self)
+        return self.solver.parts(self)
 
     @property
     def field_bytes(self) -> int:

@@ -144,6 +144,19 @@ def fields_shape(choices: Choices, n: int, dtype: str, table_rows: int = 0) -> d
                 table_rows=table_rows, reach=choices.reach, irregular=choices.irregular)
 
 
+@dataclass(frozen=True)
+class SolverParts:
+    """The scene's compiled parts, for tools that build their own kernels from the solver's
+    ``ti.func`` functions (``bench.profile``'s phase loops): the ``fields`` (and run scalars),
+    the pair ``scheme``, the ``stepper`` (its kernels ``advance_serial``, ``step_parallel``).
+    Read only: writing them bypasses ``set_state`` and the run's checks. ``owner`` keeps the
+    simulation alive while the parts are held."""
+    fields: object
+    scheme: object
+    stepper: object
+    owner: object
+
+
 class Solver:
     """The parts of one ``Choices`` over one scene's fields; its kernels are the stepper's
     (``advance_serial``, ``step_parallel``, ``refresh_speed``, ``total_depth``).
@@ -168,6 +181,11 @@ class Solver:
         self.step_parallel = self.stepper.step_parallel
         self.refresh_speed = self.stepper.refresh_speed
         self.total_depth = self.stepper.total_depth
+
+    def parts(self, owner) -> SolverParts:
+        """The fields, pair scheme and stepper this solver runs (``Simulation.parts``);
+        ``owner`` the simulation that keeps them alive."""
+        return SolverParts(self.fields, self.scheme, self.stepper, owner)
 
     def write_sources(self, friction, rain, infiltration):
         """The scene's source coefficients and rain table into the source fields (none
