@@ -331,8 +331,7 @@ class Simulation2D:
                     H_top = max(H_top, float(series_h.values.max()) + relief)
             elif depth > 0.0:
                 H_top = max(H_top, depth + relief)
-            if q > 0.0:
-                inflow = max(inflow, q / depth if depth > 0.0 else (g * q) ** (1.0 / 3.0))
+            inflow = max(inflow, self._inflow_speed(q, depth))
         self._raise_to(max(u_max + 2.0 * math.sqrt(g * H_top), inflow))
 
     def _raise_to(self, speed):
@@ -351,9 +350,14 @@ class Simulation2D:
             q = abs(values.get((side, "discharge"), self.bc[side].q))
             depth = values.get((side, "height"), self.bc[side].h)
             speed = u_max + 2.0 * math.sqrt(g * (depth + relief)) if depth > 0.0 else 0.0
-            if q > 0.0:
-                speed = max(speed, q / depth if depth > 0.0 else (g * q) ** (1.0 / 3.0))
-            self._raise_to(speed)
+            self._raise_to(max(speed, self._inflow_speed(q, depth)))
+
+    def _inflow_speed(self, q, depth) -> float:
+        """The speed of the water a side's ``|q|`` brings: ``|q| / h_b`` with a height, else
+        its critical flow's ``(g |q|)^(1/3)``; 0 without a discharge."""
+        if q <= 0.0:
+            return 0.0
+        return q / depth if depth > 0.0 else (self.options.g * q) ** (1.0 / 3.0)
 
     def _far_field(self, far_field, X, Y, limit):
         """``far_field``: ``h`` or ``(h, hu, hv)`` (profiles as ``h0``) -> the three arrays."""
