@@ -523,7 +523,8 @@ def worker_taichi(arch="cpu"):
 
 def dask_batch(member_cases, indices, capacity, queue, batch, progress=None):
     """The Dask task of one batch: note its start in the sweep's ``distributed.Queue`` (a
-    batch started twice was rerun after its worker died), run it, say where it ran."""
+    batch started twice was rerun after its worker died), run it, say where it ran.
+    ``member_cases``: a list or ``{index: case}`` holding at least ``indices``."""
     from distributed import Queue, get_worker
     worker_taichi(member_cases[indices[0]].options.arch)
     Queue(queue).put(batch)
@@ -656,9 +657,11 @@ def run_sweep(case, points, *, batch=None, client=None, progress=None, on_batch=
         from distributed import Queue, as_completed
         queue = f"sphsw-sweep-{uuid.uuid4().hex}"
         q = Queue(queue, client=client)
-        cases_future = client.scatter(member_cases, broadcast=True)
-        futures = {client.submit(task, cases_future, idx, capacity, queue, b,
-                                 pure=False, key=f"{queue}-batch-{b}"): b
+        # each batch carries its own members ({index: case}) in its task, which the scheduler
+        # keeps: scattered data dies with the worker holding it, and a batch rerun after its
+        # worker was killed then found its cases "already forgotten"
+        futures = {client.submit(task, {k: member_cases[k] for k in idx}, idx, capacity,
+                                 queue, b, pure=False, key=f"{queue}-batch-{b}"): b
                    for b, idx in enumerate(jobs)}
         try:
             for fut in as_completed(futures):
