@@ -458,6 +458,14 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
                         if extra.random() < 0.5 else
                         {"discharge": lambda t, a=float(extra.uniform(-1, 1)): a * np.sin(9 * t)})
         scene["far_field"] = [None, "edge", float(extra.uniform(0.1, 2))][extra.integers(3)]
+        along = np.random.default_rng(seed + 5000)        # a value varying along a side
+        side = ("left", "right", "bottom", "top")[along.integers(4)]
+        if bc[side] != "periodic" and along.random() < 0.5:
+            a, w = float(along.uniform(-1, 1)), float(along.uniform(1, 8))
+            bc[side] = ({"height": lambda s, t: 0.3 + 0.2 * np.sin(w * s - 9 * t) ** 2}
+                        if along.random() < 0.5 else
+                        {"discharge": lambda s, t: a * np.cos(w * s) * np.sin(9 * t),
+                         **({"height": 0.4} if along.random() < 0.5 else {})})
         pick = np.random.default_rng(seed + 4000)        # open segments of valued sides
         for side, spec in bc.items():
             if (isinstance(spec, dict) or spec == "transmissive") and pick.random() < 0.5:
@@ -613,6 +621,71 @@ def test_random_scenes_around_obstacles_stay_finite_positive_and_closed(seed):
     assert np.all(np.isfinite(st["h"])) and st["h"].min() >= 0.0
     assert np.all(st["h"][solid] == 0.0) and np.all(st["hu"][solid] == 0.0)
     assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
+
+
+def _symmetric_bump_scene(rng, shape=(30, 16)):
+    """A lake at 0.5 over random bumps mirror-symmetric in y on [0, 2] x [0, 1]."""
+    centres = rng.uniform((0.5, 0.1), (1.5, 0.5), (3, 2))
+    def bed(x, y):
+        z = sum(0.15 * np.exp(-((x - a) ** 2 + (y - b) ** 2) / 0.03) for a, b in centres)
+        return 0.5 * (z + z[:, ::-1])
+    return dict(domain=((0.0, 2.0), (0.0, 1.0)), n=shape, topography=bed,
+                h0=lambda x, y: np.maximum(0.5 - bed(x, y), 0.0))
+
+
+@pytest.mark.heavy
+def test_a_discharge_varying_along_a_side_enters_as_given():
+    """Discharge profiles ``q(s, t)`` along the left side, random (1-3 modes) and
+    mirror-symmetric in ``s``, into lakes over random bumps symmetric in y: the booked inflow
+    is the profile's sum over the side's particles times ``dy`` and ``t`` (the ghost imposes
+    each particle's q: 2.1e-4 to 2.6e-4 over at order 1 measured, -0.6e-3 to -1.6e-3 at order
+    2), the flow stays symmetric, the mass balance closes, and the edge discharge follows the
+    profile; a profile constant in ``s`` gives the bits of the callable of ``t``."""
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        scene = _symmetric_bump_scene(rng)
+        k, amp = rng.integers(1, 4), rng.uniform(0.1, 0.3, 3)
+        def profile(s, t):
+            w = sum(a * np.sin(np.pi * (j + 1) * s) ** 2 for j, a in enumerate(amp[:k]))
+            return w * min(1.0, 10.0 * t)                   # ramped up over 0.1
+        domain, n = scene.pop("domain"), scene.pop("n")
+        sim = Simulation2D(domain, n, bc={"left": {"discharge": profile},
+                                          "right": {"height": 0.5}}, order=1, **scene).run(0.6)
+        st, booked = sim.state(), sim.mass_balance()
+        y = sim.y[0]
+        wanted = profile(y, 1.0).sum() * sim.dy * (0.6 - 0.05)   # the ramp's mean: 0.05 lost
+        assert booked["inflow_left"] == pytest.approx(wanted, rel=1e-3), seed
+        assert abs(booked["residual"]) <= 1e-14 * booked["now"]
+        for key, sign in (("h", 1), ("hu", 1), ("hv", -1)):
+            assert np.abs(st[key] - sign * st[key][:, ::-1]).max() <= 1e-14, (seed, key)
+        assert np.corrcoef(st["hu"][0], profile(y, 1.0))[0, 1] > 0.999, seed
+    flat = {"discharge": lambda s, t: 0.2 * np.sin(3 * t)}
+    in_time = {"discharge": lambda t: 0.2 * np.sin(3 * t)}
+    a, b = (Simulation2D(domain, n, bc={"left": side}, order=1, **scene).run(0.2).state()
+            for side in (flat, in_time))
+    for key in ("h", "hu", "hv"):
+        assert np.array_equal(a[key], b[key]), key
+
+
+def test_values_along_a_side_are_checked_at_each_stage():
+    """A callable of ``(s, t)`` returning the wrong count, NaN, a height <= 0 or a value past
+    the fluxes' range is refused naming the side and key; one value for all particles is
+    broadcast; ``t`` alone or with a default second argument stays a callable of ``t``."""
+    from sphsw_ti.plane.simulation import parse_sides_series
+    base = dict(h0=0.5, order=1)
+    for value, key, match in ((lambda s, t: np.ones(3), "discharge", "one per particle"),
+                              (lambda s, t: np.nan * s, "discharge", "not finite"),
+                              (lambda s, t: 0.3 - s, "height", "must be > 0"),
+                              (lambda s, t: 1e300 + 0 * s, "discharge", "within"),
+                              (lambda s, t: 1 / 0, "height", "calling it")):
+        sim = Simulation2D(((0, 1), (0, 1)), (8, 6), bc={"bottom": {key: value}}, **base)
+        with pytest.raises(ValueError, match=rf"bc \(bottom\) {key}.*{match}|"
+                                             rf"bc \(bottom\).*{key}.*{match}"):
+            sim.run(0.01)
+    _, series = parse_sides_series({"left": {"height": lambda t, scale=2.0: scale},
+                                    "right": {"discharge": lambda s, t: 0.0 * s}})
+    assert type(series[("left", "height")]).__name__ == "TimeSeries"
+    assert series[("right", "discharge")].label == "callable <lambda>(s, t)"
 
 
 @pytest.mark.heavy

@@ -4,11 +4,13 @@ The scheme is the 1D rest balance along each axis (``plane.solver``): first or s
 (MUSCL along the pair), HLL or Rusanov, Euler / SSP-RK2 / SSP-RK3, walls or periodic sides.
 Sides: walls, periodic, or open by the 1D characteristic rules (``transmissive``, a
 discharge, a height, constants). Friction, rain and infiltration by the 1D sources' code.
-Not yet: the moving and auto balances, MUSCL–Hancock, time series at the sides, irregular
-particles.
+Side values: constants, in time (tables, CSV files, callables of ``t``) and along the side
+(callables of ``(s, t)``: ``SideProfile``), on the whole side or a segment of it.
+Not yet: the moving and auto balances, MUSCL–Hancock, irregular particles.
 """
 from __future__ import annotations
 
+import inspect
 import math
 import weakref
 from dataclasses import dataclass, replace
@@ -70,7 +72,8 @@ def parse_sides_series(bc, *, base=None) -> tuple:
     value all along the side, or with ``"segment": (a, b)`` on the particles whose coordinate
     along the side (``y`` on the left and right, ``x`` on the bottom and top) lies in
     ``[a, b]``, a wall elsewhere (an inflow through a gap, a breach, an outlet;
-    ``{"transmissive": True, "segment": (a, b)}`` for an open gap)."""
+    ``{"transmissive": True, "segment": (a, b)}`` for an open gap). A value varying along
+    the side is a callable of ``(s, t)`` (``SideProfile``; the spec then reads ``"series"``)."""
     if isinstance(bc, str) or (isinstance(bc, dict) and bc
                                and set(bc) <= {"discharge", "height", "segment", "transmissive"}):
         bc = {side: bc for side in SIDES_2D}
@@ -88,13 +91,85 @@ def parse_sides_series(bc, *, base=None) -> tuple:
             segment = _segment(side, given.pop("segment"), given)
             if "transmissive" in given:          # {"transmissive": True, "segment": (a, b)}
                 given = "transmissive"
+        given, profiles = _profiles_of(given)
         spec, series = _parse_side(given, side, base)
+        series.update({key: SideProfile(key, func) for key, func in profiles.items()})
         out[side] = spec if segment is None else replace(spec, segment=segment)
         in_time.update({(side, key): value for key, value in series.items()})
     for a, b in (("left", "right"), ("bottom", "top")):
         if (out[a].kind == PERIODIC) != (out[b].kind == PERIODIC):
             raise ValueError(f"bc: {a} and {b} must both be periodic or neither")
     return out, in_time
+
+
+class SideProfile:
+    """A side's discharge or height varying along it and in time: ``func(s, t)``, ``s`` the
+    coordinates along the side (``y`` on the left and right, ``x`` on the bottom and top) of
+    the particles its rule holds on (the segment's, or the whole side's), returning one value
+    per particle or one for all (a tide whose phase runs along a coast, a river's inflow
+    profile). Called on the host at every stage's time, as callables of ``t`` are; each value
+    is checked as theirs are (finite, a height ``> 0``) and within the fluxes' range."""
+
+    is_callable = True
+
+    def __init__(self, key, func):
+        self.key, self.func = key, func
+
+    @property
+    def label(self):
+        return f"callable {getattr(self.func, '__name__', 'f')}(s, t)"
+
+    def peak(self):
+        """Not known ahead (a table's largest ``|value|``: ``TimeSeries.peak``)."""
+        return None
+
+    def at(self, s, t, where, limit) -> np.ndarray:
+        """The values at the side's particles ``s`` and time ``t``, checked."""
+        try:
+            out = np.asarray(self.func(s.copy(), t), dtype=np.float64)
+        except Exception as exc:
+            raise ValueError(f"{where} {self.key}: calling it at t={t:g} failed: {exc}") from exc
+        if out.ndim == 0:
+            out = np.full(s.shape, float(out))
+        if out.shape != s.shape:
+            raise ValueError(f"{where} {self.key}: a callable of (s, t) must return one value or "
+                             f"one per particle of the side ({s.size}), got shape {out.shape}")
+        check_values(where, self.key, out, np.full(s.shape, t))
+        peak = float(np.abs(out).max())
+        if peak > limit:
+            raise ValueError(f"{where} {self.key} must be within +-{limit:.3g} (the fluxes "
+                             f"overflow beyond), got {peak:.3g} at t={t:g}")
+        return out
+
+
+def _takes_s_and_t(value) -> bool:
+    """Whether ``value`` is a callable of two positional arguments ``(s, t)`` (a callable of
+    ``t`` alone is a time series)."""
+    if not callable(value) or hasattr(value, "times"):
+        return False
+    try:
+        params = inspect.signature(value).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    return len(positional) >= 2 and all(p.default is p.empty for p in positional[:2])
+
+
+def _profiles_of(given) -> tuple:
+    """``(given, {key: func})``: a side's callables of ``(s, t)`` taken out of its spec (a
+    placeholder series of ``t`` takes their place, so the spec parses as a side with values
+    in time)."""
+    if not isinstance(given, dict):
+        return given, {}
+    profiles = {key: v for key, v in given.items()
+                if key in ("discharge", "height") and _takes_s_and_t(v)}
+    if not profiles:
+        return given, {}
+    return {**given, **{key: _placeholder_in_time for key in profiles}}, profiles
+
+
+def _placeholder_in_time(t):
+    return 1.0
 
 
 def _segment(side, segment, rest) -> tuple:
@@ -236,15 +311,25 @@ class Simulation2D:
                                               Y[0, :] if side in ("left", "right") else X[:, 0])
                           for side in SIDES_2D}
         segments = tuple(self._segments[side] for side in SIDES_2D)
+        # values along a side: each profile's particles' coordinates, the host's copy of the
+        # fields the ghosts read them from
+        self._limit = limit
+        self._profiles = {
+            (side, key): (SIDES_2D.index(side), *self._segments[side],
+                          (Y[0, :] if side in ("left", "right") else X[:, 0])[slice(*self._segments[side])])
+            for (side, key), series in self._series.items() if isinstance(series, SideProfile)}
+        along = tuple(tuple((side, key) in self._profiles for key in ("discharge", "height"))
+                      for side in SIDES_2D)
+        self._along_values = {key: np.zeros(fld.side_q_along.shape) for key in ("discharge", "height")}
         key = (choices, specs, segments, pairs, bound_factor, spec, self.solid is not None,
-               self._far_is_edge)
+               self._far_is_edge, along)
         self._solver = fld.solvers.get(key)
         if self._solver is None:
             terms = None if spec is None else SourceTerms(fld, spec, self._source_fields,
                                                           STAGE_WEIGHTS[integrator])
             self._solver = fld.solvers[key] = PlaneSolver(
                 fld, choices, specs, pairs, bound_factor, terms, segments=segments,
-                obstacles=self.solid is not None, far_is_edge=self._far_is_edge)
+                obstacles=self.solid is not None, far_is_edge=self._far_is_edge, along=along)
         solid = np.zeros(lattice.shape) if self.solid is None else self.solid.astype(float)
         fld.solid.from_numpy(self._padded(solid).astype(np.uint8))
         # rain on a dry, still scene: the step of a lake as deep as the relief or the water
@@ -347,14 +432,19 @@ class Simulation2D:
         g = self.options.g
         u_max, relief = self._bound_terms
         for side in {side for side, _ in values}:
-            q = abs(values.get((side, "discharge"), self.bc[side].q))
-            depth = values.get((side, "height"), self.bc[side].h)
-            speed = u_max + 2.0 * math.sqrt(g * (depth + relief)) if depth > 0.0 else 0.0
+            q = np.abs(values.get((side, "discharge"), self.bc[side].q))
+            depth = np.asarray(values.get((side, "height"), self.bc[side].h), dtype=np.float64)
+            top = float(depth.max())                    # a value along the side: per particle
+            speed = u_max + 2.0 * math.sqrt(g * (top + relief)) if top > 0.0 else 0.0
             self._raise_to(max(speed, self._inflow_speed(q, depth)))
 
     def _inflow_speed(self, q, depth) -> float:
         """The speed of the water a side's ``|q|`` brings: ``|q| / h_b`` with a height, else
-        its critical flow's ``(g |q|)^(1/3)``; 0 without a discharge."""
+        its critical flow's ``(g |q|)^(1/3)``; 0 without a discharge (the fastest, for values
+        along the side)."""
+        if np.ndim(q) or np.ndim(depth):
+            return max(map(self._inflow_speed, *np.broadcast_arrays(q, depth)), default=0.0)
+        q = abs(float(q))
         if q <= 0.0:
             return 0.0
         return q / depth if depth > 0.0 else (self.options.g * q) ** (1.0 / 3.0)
@@ -472,12 +562,24 @@ class Simulation2D:
         fld = self._fields
         now, called = {}, set()
         for (side, key), series in self._series.items():
-            value = series(t)
-            check_values(f"bc ({side}) {key}", key, np.array([value]), np.array([t]))
-            (fld.side_q if key == "discharge" else fld.side_h)[SIDES_2D.index(side)] = value
-            now[(side, key)] = float(value)
+            where = f"bc ({side})"
+            if (side, key) in self._profiles:              # along the side: per particle
+                index, lo, hi, s = self._profiles[(side, key)]
+                now[(side, key)] = value = series.at(s, t, where, self._limit)
+                self._along_values[key][index, lo:hi] = value
+            else:
+                value = series(t)
+                check_values(f"{where} {key}", key, np.array([value]), np.array([t]))
+                if series.is_callable and abs(value) > self._limit:
+                    raise ValueError(f"{where} {key} must be within +-{self._limit:.3g} (the "
+                                     f"fluxes overflow beyond), got {value:.3g} at t={t:g}")
+                (fld.side_q if key == "discharge" else fld.side_h)[SIDES_2D.index(side)] = value
+                now[(side, key)] = float(value)
             if series.is_callable:
                 called.add(side)
+        for key, field in (("discharge", fld.side_q_along), ("height", fld.side_h_along)):
+            if any(k == key for _, k in self._profiles):
+                field.from_numpy(self._along_values[key].astype(self._np_real))
         if called:                 # the sides with a callable: their values now
             self._raise_for_sides({k: v for k, v in now.items() if k[0] in called})
 

@@ -50,7 +50,7 @@ class PlaneFields:
         self.size = nx * ny        # the sources' per-particle fields, flat: (i, j) at i ny + j
         self.solvers = {}          # solver key -> PlaneSolver compiled on these fields
         item = 8 if dtype == "f64" else 4
-        self.bytes = (nx + 2 * G) * (ny + 2 * G) * (10 * item + 1) + 2 * 4 * max(nx, ny) * item
+        self.bytes = (nx + 2 * G) * (ny + 2 * G) * (10 * item + 1) + 4 * 4 * max(nx, ny) * item
         fb = ti.FieldsBuilder()
         for name in ("h", "hu", "hv", "Z", "h0", "hu0", "hv0", "rh", "rhu", "rhv"):
             f = ti.field(real)
@@ -66,9 +66,12 @@ class PlaneFields:
         fb.dense(ti.ij, (4, max(nx, ny))).place(self.far_h, self.far_q)
         self.inflow_rate, self.inflow_step, self.inflow_total = (ti.field(ti.f64) for _ in range(3))
         fb.dense(ti.i, 4).place(self.inflow_rate, self.inflow_step, self.inflow_total)
-        # per side the discharge and height of its values in time, at the stage being filled
+        # per side the discharge and height of its values in time, at the stage being filled,
+        # and per side particle those of values along it (``SideProfile``)
         self.side_q, self.side_h = ti.field(real), ti.field(real)
         fb.dense(ti.i, 4).place(self.side_q, self.side_h)
+        self.side_q_along, self.side_h_along = ti.field(real), ti.field(real)
+        fb.dense(ti.ij, (4, max(nx, ny))).place(self.side_q_along, self.side_h_along)
         for name, kind in (("shore_depth", real), ("dry_eps2", real), ("xbar_tol", real),
                            ("lam", real), ("clipped", ti.f64), ("t", ti.f64), ("dt", ti.f64),
                            ("film_speed", ti.f64), ("thin_depth", real)):
@@ -101,14 +104,14 @@ class PlaneSolver:
     on the edge particle's normal state, the tangential velocity kept, flat ghosts)."""
 
     def __init__(self, fields, choices, specs, directions, bound_factor, sources=None,
-                 obstacles=False, far_is_edge=False, segments=None):
+                 obstacles=False, far_is_edge=False, segments=None, along=None):
         self.fields = fields
         # per side the edge particles [lo, hi) its open rule holds on (a wall beyond), or
         # None where it holds on the whole side
-        along = (self.fields.shape[1],) * 2 + (self.fields.shape[0],) * 2
+        lengths = (self.fields.shape[1],) * 2 + (self.fields.shape[0],) * 2
         ranges = tuple((0, n) if seg is None else tuple(int(v) for v in seg)
-                       for seg, n in zip(segments or (None,) * 4, along))
-        self.whole_side = tuple(r == (0, n) for r, n in zip(ranges, along))
+                       for seg, n in zip(segments or (None,) * 4, lengths))
+        self.whole_side = tuple(r == (0, n) for r, n in zip(ranges, lengths))
         self.segment_range = ranges
         # transmissive sides open onto their edge particles' current state (no far field)
         self.far_is_edge = bool(far_is_edge)
@@ -123,6 +126,9 @@ class PlaneSolver:
         self.kinds = tuple(int(spec.kind) for spec in specs)
         self.values = tuple((float(spec.q), float(spec.h)) for spec in specs)
         self.in_time = tuple((bool(spec.q_series), bool(spec.h_series)) for spec in specs)
+        # per side whether its discharge, its height vary along it (``side_q_along``...)
+        along = ((False, False),) * 4 if along is None else along
+        self.along = tuple((bool(q), bool(h)) for q, h in along)
         self.open = tuple(kind in OPEN for kind in self.kinds)
         self.any_open = any(self.open)
         # the pairs (i, j) -> (i + k di, j + k dj): (di, dj, k, n_x, n_y), their c in fields.coef
@@ -456,9 +462,14 @@ class PlaneSolver:
         zero = h_e * 0
         kind, q_in_time, h_in_time = ti.static(self.kinds[side], *self.in_time[side])
         q, h_b = self.real(self.values[side][0]), self.real(self.values[side][1])
-        if ti.static(q_in_time):                # the stage's value (``side_q``, the host's)
+        q_along, h_along = ti.static(self.along[side])
+        if ti.static(q_along):                  # the stage's value here (the host's)
+            q = f.side_q_along[side, along]
+        elif ti.static(q_in_time):              # the stage's value (``side_q``, the host's)
             q = f.side_q[side]
-        if ti.static(h_in_time):
+        if ti.static(h_along):
+            h_b = f.side_h_along[side, along]
+        elif ti.static(h_in_time):
             h_b = f.side_h[side]
         far_h, far_q = f.far_h[side, along], f.far_q[side, along]
         if ti.static(self.far_is_edge):        # zero-gradient: the edge's own state
