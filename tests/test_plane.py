@@ -1,6 +1,8 @@
 """The plane (issue 24, first piece): the 1D rest balance along each axis of a Cartesian
 lattice. Lake at rest with islands, mass, symmetry, and the 1D solver's bits on y-invariant
 scenes."""
+import warnings
+
 import numpy as np
 import pytest
 
@@ -665,6 +667,56 @@ def test_a_discharge_varying_along_a_side_enters_as_given():
             for side in (flat, in_time))
     for key in ("h", "hu", "hv"):
         assert np.array_equal(a[key], b[key]), key
+
+
+def test_a_side_that_cannot_impose_its_value_warns_once():
+    """A discharge side that a supercritical outflow leaves: the rule imposes nothing there
+    (as in 1D), ``bc_events`` says so, ``run`` warns once for it (not again on the next
+    call), ``reset`` clears it, and the results record carries it."""
+    sim = Simulation2D(((0.0, 2.0), (0.0, 0.5)), (20, 4), h0=0.3, hu0=-2.0,
+                       bc={"left": {"discharge": 0.1}, "right": "transmissive"}, order=1)
+    with pytest.warns(RuntimeWarning, match=r"bc \(left\): the discharge was not imposed"):
+        sim.run(0.05)
+    assert sim.bc_events == [("left", "the discharge was not imposed: the outflow is "
+                                      "supercritical (nothing can be imposed)")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sim.run(0.1)
+    sim.reset()
+    assert sim.bc_events == []
+
+
+@pytest.mark.heavy
+def test_the_sides_events_are_the_1d_ends_on_y_invariant_scenes():
+    """Random y-invariant flows (speeds -4..4 m/s, depths 0.3-0.7) with random open specs
+    on the left and right: every row the 1D run's bits and the same boundary events as the
+    1D ends, each warned once."""
+    rng = np.random.default_rng(24)
+    specs = [{"discharge": 0.1}, {"height": 0.3}, {"discharge": 0.5, "height": 0.2},
+             "transmissive", {"discharge": -2.0}, {"height": 0.05}]
+    kw = dict(order=1, integrator="ssprk2", balance="rest", dt=0.002)
+    seen = set()
+    for _ in range(6):
+        u0, a, k = rng.uniform(-4, 4), rng.uniform(0.05, 0.2), rng.uniform(1, 3)
+        left, right = (specs[i] for i in rng.integers(len(specs), size=2))
+        bed = lambda x: a * np.sin(k * x)                    # noqa: E731
+        h0 = lambda x: 0.5 + 0.2 * np.cos(2 * x)             # noqa: E731
+        line = sphsw_ti.Simulation((0.0, 6.0), 60, topography=bed, h0=h0,
+                                   hu0=lambda x: u0 * h0(x), bc=(left, right), **kw)
+        plane = Simulation2D(((0.0, 6.0), (0.0, 0.4)), (60, 4), topography=lambda x, y: bed(x),
+                             h0=lambda x, y: h0(x), hu0=lambda x, y: u0 * h0(x),
+                             bc={"left": left, "right": right}, **kw)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            line.run(0.2).run(0.4)             # the same landings: the same bits
+            ours = len(caught)
+            plane.run(0.2).run(0.4)             # warned once, not again on the next call
+        for j in range(4):
+            assert np.array_equal(plane.state()["h"][:, j], line.state()["h"]), (left, right)
+        assert sorted(plane.bc_events) == sorted(line.bc_events), (u0, left, right)
+        assert len(caught) - ours == len(plane.bc_events)
+        seen.update(text for _, text in plane.bc_events)
+    assert len(seen) >= 3                  # the draws meet several kinds of event
 
 
 def test_values_along_a_side_are_checked_at_each_stage():

@@ -11,6 +11,7 @@ How each is imposed is ``ghosts.py`` (docs/open_boundaries.md). A spec that cann
 regime met is applied as the characteristics allow and flagged in the fields' ``bc_events``
 bit masks (``EVENTS``); ``Simulation.run`` warns once per event.
 """
+import warnings
 from dataclasses import dataclass
 
 from ..discretization.lattice import SIDES
@@ -38,6 +39,16 @@ EVENTS = {
     32: "the discharge was imposed at the critical depth: no subcritical state matches the "
         "outgoing characteristic (the inflow is choked)",
 }
+
+
+def warn_new_events(events, reported, stacklevel):
+    """Warn once about each ``(side, text)`` of ``events`` not in ``reported`` (updated):
+    ``Simulation.run`` and ``Simulation2D.run`` report their sides' events so
+    (``stacklevel``: the user's call, seen from here)."""
+    for side, text in events:
+        if (side, text) not in reported:
+            reported.add((side, text))
+            warnings.warn(f"bc ({side}): {text}", RuntimeWarning, stacklevel=stacklevel)
 
 
 @dataclass(frozen=True)

@@ -462,6 +462,7 @@ def run_plane_case(case, *, n=None, t_end=None, on_output=None, frames=None, on_
            "errors": errors, "snapshots": snapshots, "options": sim.options.to_dict(),
            "diagonal": sim.diagonal, "bc": {side: spec.label for side, spec in sim.bc.items()},
            "open_sides": [side for side, spec in sim.bc.items() if spec.is_open],
+           "bc_events": [f"{s}: {t}" for s, t in sim.bc_events],
            "integrator": sim.integrator,
            "exact": {"applies": exact_applies, "why": exact_why},
            "run": {"n": shape, "t_end": t_final, "output_times": outputs, "frames": frames},

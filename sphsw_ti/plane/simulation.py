@@ -5,7 +5,8 @@ The scheme is the 1D rest balance along each axis (``plane.solver``): first or s
 Sides: walls, periodic, or open by the 1D characteristic rules (``transmissive``, a
 discharge, a height, constants). Friction, rain and infiltration by the 1D sources' code.
 Side values: constants, in time (tables, CSV files, callables of ``t``) and along the side
-(callables of ``(s, t)``: ``SideProfile``), on the whole side or a segment of it.
+(callables of ``(s, t)``: ``SideProfile``), on the whole side or a segment of it; what a
+side's rule could not impose is warned about once (``bc_events``, as in 1D).
 Not yet: the moving and auto balances, MUSCL–Hancock, irregular particles.
 """
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import taichi as ti
 
-from ..boundaries.specs import PERIODIC, TRANSMISSIVE, WALL, _parse_side
+from ..boundaries.specs import EVENTS, PERIODIC, TRANSMISSIVE, WALL, _parse_side, warn_new_events
 from ..run.callbacks import call_through, stops_of
 from ..run.scene import Sources, check_bc_magnitudes, merge_options
 from ..run.solver import Choices
@@ -479,6 +480,8 @@ class Simulation2D:
         fld.far_q.from_numpy(far_q.astype(self._np_real))
         for name in ("inflow_rate", "inflow_step", "inflow_total"):
             getattr(fld, name).from_numpy(np.zeros(4))
+        fld.bc_events.from_numpy(np.zeros(4, dtype=np.int32))
+        self._reported = set()
         if self._source_fields is not None:
             self._source_fields.write(self.sources.friction, self.sources.rain,
                                       self.sources.infiltration)
@@ -616,7 +619,20 @@ class Simulation2D:
             call_through(self, calls, t_end, budget, self._advance)
         finally:
             self._running = False
+        self._report_events()
         return self
+
+    @property
+    def bc_events(self) -> list:
+        """``(side, text)`` of every boundary event since ``reset``: what an open side's rule
+        could not impose in the regime met (``boundaries.specs.EVENTS``, as in 1D)."""
+        bits = self._fields.bc_events.to_numpy()
+        return [(side, text) for side, b in zip(SIDES_2D, bits)
+                for bit, text in EVENTS.items() if int(b) & bit]
+
+    def _report_events(self):
+        """Warn once per side and event (as ``Simulation.run`` does)."""
+        warn_new_events(self.bc_events, self._reported, stacklevel=4)
 
     def _not_running(self, what):
         if self._running:

@@ -66,6 +66,9 @@ class PlaneFields:
         fb.dense(ti.ij, (4, max(nx, ny))).place(self.far_h, self.far_q)
         self.inflow_rate, self.inflow_step, self.inflow_total = (ti.field(ti.f64) for _ in range(3))
         fb.dense(ti.i, 4).place(self.inflow_rate, self.inflow_step, self.inflow_total)
+        # per side the bits of what its rule could not impose (``boundaries.specs.EVENTS``)
+        self.bc_events = ti.field(ti.i32)
+        fb.dense(ti.i, 4).place(self.bc_events)
         # per side the discharge and height of its values in time, at the stage being filled,
         # and per side particle those of values along it (``SideProfile``)
         self.side_q, self.side_h = ti.field(real), ti.field(real)
@@ -450,7 +453,7 @@ class PlaneSolver:
     def _open_ghost(self, axis: ti.template(), end: ti.template(), ghost, c):
         """A ghost of an open side: the 1D rule on the edge particle's depth and normal
         discharge (``open_ghost``; far field ``far_h``, ``far_q``), the edge's tangential
-        velocity times the ghost's depth."""
+        velocity times the ghost's depth; what the rule could not impose into ``bc_events``."""
         f = self.fields
         n = ti.static(self.nx if axis == 0 else self.ny)
         normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
@@ -474,10 +477,11 @@ class PlaneSolver:
         far_h, far_q = f.far_h[side, along], f.far_q[side, along]
         if ti.static(self.far_is_edge):        # zero-gradient: the edge's own state
             far_h, far_q = h_e, normal[edge]
-        h_g, q_g, _, _ = open_ghost(kind, ti.static(-1 if end == 0 else 1), h_e, normal[edge],
-                                    q, h_b,
-                                    far_h, far_q, g,
-                                    self.real(self.scheme.shore_depth), zero)
+        h_g, q_g, events, _ = open_ghost(kind, ti.static(-1 if end == 0 else 1), h_e,
+                                         normal[edge], q, h_b, far_h, far_q, g,
+                                         self.real(self.scheme.shore_depth), zero)
+        if events != 0:
+            ti.atomic_or(f.bc_events[side], events)
         f.h[ghost] = h_g
         normal[ghost] = q_g
         tangent[ghost] = h_g * self.scheme.velocity(h_e, tangent[edge])

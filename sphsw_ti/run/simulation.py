@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-import warnings
 import weakref
 from dataclasses import dataclass
 
@@ -14,7 +13,7 @@ import numpy as np
 import taichi as ti
 
 from ..boundaries.series import SERIES_WINDOW, CallableWindow, table_rows, write_tables
-from ..boundaries.specs import EVENTS
+from ..boundaries.specs import EVENTS, warn_new_events
 from ..boundaries.specs import PERIODIC
 from ..discretization.lattice import SIDES
 from ..discretization.particles import particles_for
@@ -150,10 +149,7 @@ class Simulation:
 
     def _report_events(self):
         """Warn once per side and event about a spec the flow's regime did not let hold."""
-        for side, text in self.bc_events:
-            if (side, text) not in self._reported:
-                self._reported.add((side, text))
-                warnings.warn(f"bc ({side}): {text}", RuntimeWarning, stacklevel=3)
+        warn_new_events(self.bc_events, self._reported, stacklevel=4)
 
     @property
     def bc_events(self) -> list:
