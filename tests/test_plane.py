@@ -1,6 +1,7 @@
 """The plane (issue 24, first piece): the 1D rest balance along each axis of a Cartesian
 lattice. Lake at rest with islands, mass, symmetry, and the 1D solver's bits on y-invariant
 scenes."""
+import math
 import warnings
 
 import numpy as np
@@ -24,13 +25,13 @@ def rough_bed_with_islands(rng, shape, H0=1.0):
     return Z, np.maximum(H0 - Z, 0.0)
 
 
-def assert_at_rest(sim, Z, H0, tol=1e-13):
+def assert_at_rest(sim, Z, H0, tol=1e-13, mass_tol=1e-14):
     st = sim.state()
     wet = st["h"] > 0
     assert 0 < (~wet).sum() < wet.sum()            # islands, and water around them
     assert np.abs(st["h"][wet] + Z[wet] - H0).max() <= tol * H0
     assert np.abs(st["hu"]).max() <= tol * H0 and np.abs(st["hv"]).max() <= tol * H0
-    assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.initial_mass
+    assert abs(sim.mass_balance()["residual"]) <= mass_tol * sim.initial_mass
 
 
 @pytest.mark.parametrize("order, bc, diagonal", [
@@ -47,26 +48,36 @@ def test_lake_at_rest_with_islands_over_a_random_rough_bed(order, bc, diagonal):
 
 
 @pytest.mark.heavy
-@pytest.mark.parametrize("order, integrator, flux", [(1, "euler", "hll"), (2, "ssprk2", "hll"),
-                                                     (2, "ssprk3", "rusanov")])
-def test_lake_at_rest_with_islands_for_ten_thousand_steps(order, integrator, flux):
+@pytest.mark.parametrize("order, integrator, flux, bc, diagonal", [
+    (1, "euler", "hll", "wall", 0.0), (2, "ssprk2", "hll", "wall", 0.0),
+    (2, "ssprk3", "rusanov", "wall", 0.0), (2, "hancock", "hll", "wall", 0.0),
+    (2, "hancock", "rusanov", {"left": "periodic", "right": "periodic", "top": "transmissive"},
+     1 / 3)])
+def test_lake_at_rest_with_islands_for_ten_thousand_steps(order, integrator, flux, bc,
+                                                          diagonal):
+    """(MUSCL–Hancock: its predictor keeps H_x = H_y = u = v = 0, the wall ghosts'
+    predictions mirror the edge's, a transmissive side's ghosts hold the lake.)"""
     rng = np.random.default_rng(20 + order)
     Z, h = rough_bed_with_islands(rng, (24, 20))
     sim = Simulation2D(DOMAIN, (24, 20), topography=Z, h0=h, order=order,
-                       integrator=integrator, flux=flux)
+                       integrator=integrator, flux=flux, bc=bc, diagonal=diagonal)
     sim.run(1e9, max_steps=10_000)
-    assert_at_rest(sim, Z, 1.0)
+    # an open side books 10^4 steps of round-off crossings (2.1e-14 of the mass measured)
+    assert_at_rest(sim, Z, 1.0, mass_tol=1e-14 if bc == "wall" else 3e-14)
 
 
-@pytest.mark.parametrize("diagonal", [0.0, pytest.param(1 / 3, marks=pytest.mark.heavy)])
-def test_a_symmetric_dam_break_stays_symmetric_and_keeps_its_mass(diagonal):
+@pytest.mark.parametrize("diagonal, integrator", [
+    (0.0, "ssprk2"), pytest.param(1 / 3, "ssprk2", marks=pytest.mark.heavy),
+    pytest.param(0.0, "hancock", marks=pytest.mark.heavy),
+    pytest.param(1 / 3, "hancock", marks=pytest.mark.heavy)])
+def test_a_symmetric_dam_break_stays_symmetric_and_keeps_its_mass(diagonal, integrator):
     """A circular dam break over a centred bump onto dry corners: the lattice's mirror and 90°
     symmetries to round-off, the mass to round-off, h >= 0 (also with diagonal pairs, whose
-    ghosts are the corners)."""
+    ghosts are the corners, and MUSCL–Hancock, whose predictor has cross terms)."""
     bump = lambda x, y: 0.3 * np.exp(-(x ** 2 + y ** 2) / 0.1)          # noqa: E731
     h0 = lambda x, y: np.where(x ** 2 + y ** 2 < 0.3, 1.0, 0.1) * (np.abs(x) + np.abs(y) < 1.6)  # noqa: E731
     sim = Simulation2D(((-1.0, 1.0), (-1.0, 1.0)), (40, 40), topography=bump, h0=h0,
-                       diagonal=diagonal)
+                       diagonal=diagonal, integrator=integrator)
     assert (sim.state()["h"] == 0).sum() > 0          # dry corners to start with
     sim.run(0.3)
     st = sim.state()
@@ -78,11 +89,14 @@ def test_a_symmetric_dam_break_stays_symmetric_and_keeps_its_mass(diagonal):
     assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.initial_mass
 
 
-@pytest.mark.parametrize("order", [pytest.param(1, marks=pytest.mark.heavy), 2])
-def test_a_y_invariant_scene_gives_the_1d_solvers_bits(order):
+@pytest.mark.parametrize("order, integrator", [pytest.param(1, "ssprk2", marks=pytest.mark.heavy),
+                                               (2, "ssprk2"),
+                                               pytest.param(2, "hancock", marks=pytest.mark.heavy)])
+def test_a_y_invariant_scene_gives_the_1d_solvers_bits(order, integrator):
     """At a fixed dt, a dam break over a bump that does not depend on y: every row the bits
-    of the 1D ``Simulation`` (the 1D pair scheme runs along x, the y pairs cancel exactly)."""
-    kw = dict(order=order, integrator="ssprk2", balance="rest", dt=0.004)
+    of the 1D ``Simulation`` (the 1D pair scheme runs along x, the y pairs cancel exactly;
+    MUSCL–Hancock's cross terms are exact zeros, so its predictor is the 1D one)."""
+    kw = dict(order=order, integrator=integrator, balance="rest", dt=0.004)
     bed = lambda x: 0.3 * np.exp(-(x - 6.0) ** 2)                      # noqa: E731
     dam = lambda x: np.where(x < 4.0, 1.5, 0.4)                        # noqa: E731
     plane = Simulation2D(((0.0, 10.0), (0.0, 1.0)), (200, 6), topography=lambda x, y: bed(x),
@@ -133,7 +147,7 @@ def test_a_dam_break_at_any_angle_to_the_lattice_has_the_same_error():
     (dict(topography=np.zeros((3, 3))), "topography must be a number"),
     (dict(hu0=lambda x, y: 1 / 0), "hu0\\(x, y\\) raised ZeroDivisionError"),
     (dict(balance="moving"), "balance='moving' is not built in the plane yet"),
-    (dict(integrator="hancock"), "integrator='hancock' is not built in the plane yet"),
+    (dict(integrator="hancock", rain=0.01), "integrator='hancock' with friction, rain"),
     (dict(diagonal=1.0), "diagonal must be <= 0.9"),
     (dict(h0="1.0"), "h0 must be a number"),
     (dict(hv0=True), "hv0 must be a number"),
@@ -436,7 +450,7 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
     order = int(rng.integers(1, 3))
     integrator = str(rng.choice(["euler", "ssprk2", "ssprk3"]))
     if order == 2 and integrator == "euler":
-        integrator = "ssprk2"
+        integrator = "hancock"
     domain = ((0, rng.uniform(0.5, 5)), (0, rng.uniform(0.5, 5)))
     scene = dict(domain=domain, n=(nx, ny), topography=Z, h0=h, hu0=hu, hv0=hv, bc=bc,
                  order=order, integrator=integrator, flux=str(rng.choice(["hll", "rusanov"])))
@@ -484,6 +498,8 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
         scene["rain"] = [None, rate, lambda x, y: rate * x * y,
                          {"times": [0.0, 0.01], "rates": [rate, 0.0]}][extra.integers(4)]
         scene["infiltration"] = [None, float(extra.uniform(0, 0.02))][extra.integers(2)]
+        if scene["integrator"] == "hancock":       # not built with sources in the plane
+            scene["integrator"] = "ssprk2"
     return scene
 
 
@@ -511,6 +527,52 @@ def test_random_scenes_stay_finite_positive_and_closed(seed):
     """The random family with random pair sets: finite, ``h >= 0``, the mass balance (open
     sides booked, diagonal pairs that cross them too) to round-off."""
     assert_sane_after(random_plane_scene(seed, pairs=True))
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("seed", range(12))
+def test_random_scenes_under_muscl_hancock_stay_finite_positive_and_closed(seed):
+    """The random family (random pair sets, obstacles, values in time and along sides, open
+    segments) at order 2 with MUSCL–Hancock: finite, ``h >= 0``, the mass balance closed
+    (the ghosts' predictions are the interior's images: walls keep no mass flux and
+    periods conserve to the bit, corners included)."""
+    scene = random_plane_scene(seed, pairs=seed % 2 == 0, obstacles=seed % 3 == 0,
+                               in_time=seed % 4 != 1)
+    scene.update(order=2, integrator="hancock")
+    assert_sane_after(scene)
+
+
+@pytest.mark.heavy
+def test_a_rejected_muscl_hancock_attempt_is_redone_at_half_the_step():
+    """Every attempt rejected (the threshold forced): each step is redone without the
+    predictor at half the step, the mass balance closes, and a lake at rest stays at rest."""
+    rng = np.random.default_rng(5)
+    Z, h = rough_bed_with_islands(rng, (16, 12))
+    sim = Simulation2D(DOMAIN, (16, 12), topography=Z, h0=h + 0.05 * (h > 0),
+                       integrator="hancock", bc={"left": {"height": 0.6}})
+    free = Simulation2D(DOMAIN, (16, 12), topography=Z, h0=h + 0.05 * (h > 0),
+                        integrator="hancock", bc={"left": {"height": 0.6}})
+    sim._negative = -math.inf                # every first attempt is rejected
+    sim.run(0.2)
+    free.run(0.2)
+    assert sim.rejections == sim.steps and free.rejections == 0
+    assert sim.steps >= 2 * free.steps - 2
+    booked = sim.mass_balance()
+    assert abs(booked["residual"]) <= 1e-14 * booked["now"]
+    assert np.all(np.isfinite(sim.state()["h"])) and sim.state()["h"].min() >= 0.0
+    lake = Simulation2D(DOMAIN, (16, 12), topography=Z, h0=h, integrator="hancock")
+    lake._negative = -math.inf
+    lake.run(1e9, max_steps=200)
+    assert_at_rest(lake, Z, 1.0)
+
+
+def test_muscl_hancock_in_the_plane_says_what_it_does_not_take():
+    """MUSCL–Hancock with friction, rain or infiltration (its predictor's half step of the
+    sources is not built in the plane) and at order 1 are refused, naming the option."""
+    with pytest.raises(ValueError, match="integrator='hancock' with friction"):
+        Simulation2D(DOMAIN, (6, 6), integrator="hancock", friction={"manning": 0.03})
+    with pytest.raises(ValueError, match="hancock"):
+        Simulation2D(DOMAIN, (6, 6), integrator="hancock", order=1)
 
 
 def test_set_state_books_the_water_added_by_hand():

@@ -7,7 +7,9 @@ discharge, a height, constants). Friction, rain and infiltration by the 1D sourc
 Side values: constants, in time (tables, CSV files, callables of ``t``) and along the side
 (callables of ``(s, t)``: ``SideProfile``), on the whole side or a segment of it; what a
 side's rule could not impose is warned about once (``bc_events``, as in 1D).
-Not yet: the moving and auto balances, MUSCL–Hancock, irregular particles.
+Integrators: Euler, SSP-RK2/3 and MUSCL–Hancock (``integrator="hancock"``: one stage from
+members predicted to ``t + dt/2``, ``PlaneSolver._predicted_members``; not with sources yet).
+Not yet: the moving and auto balances, irregular particles.
 """
 from __future__ import annotations
 
@@ -237,7 +239,8 @@ class Simulation2D:
     (``parse_sides_series``: constants or values in time, CSV files read from ``bc_base``);
     solver options as for ``Simulation`` (``Options``: ``order``, ``flux``,
     ``limiter``, ``integrator``, ``cfl``, ``dt``, ``banks``, ``kappa``, ``g``, ``dtype``...;
-    ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here);
+    ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here,
+    ``integrator="hancock"`` MUSCL–Hancock at order 2 without sources);
     ``diagonal``: the diagonal pairs' share of the gradient (``pair_directions``; 0: the
     axis pairs only)."""
 
@@ -250,9 +253,6 @@ class Simulation2D:
             raise ValueError(f"balance={options.balance!r} is not built in the plane yet; "
                              f"use 'rest' (or 'auto', which is 'rest' here)")
         integrator = "ssprk2" if options.integrator == "auto" else options.integrator
-        if integrator not in ("euler", "ssprk2", "ssprk3"):
-            raise ValueError(f"integrator={integrator!r} is not built in the plane yet; use "
-                             f"'euler', 'ssprk2' or 'ssprk3'")
         lattice = PlaneLattice.build(domain, n, options.kernel, options.kappa, options.order)
         self.diagonal = finite_number("diagonal", diagonal, low=0.0, low_open=False, high=0.9)
         self.lattice, self.options, self.integrator = lattice, options, integrator
@@ -349,6 +349,11 @@ class Simulation2D:
         self._weights = STAGE_WEIGHTS[integrator]
         self._stage_times = stage_times(self._weights)
         self._clip_weights = clip_weights(self._weights)
+        # MUSCL–Hancock: dt / 2dx and dt / 2dy per unit dt (the 1D ``half_inv_dx`` of each
+        # axis), the depth below which a predicted attempt is redone
+        self._half_inv = tuple(0.5 * sum(k * c for k, c in enumerate(axis.coefficients, start=1))
+                               for axis in lattice.axes)
+        self._negative = float(self._solver.scheme.negative_ratio * fld.shore_depth[None])
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -485,7 +490,7 @@ class Simulation2D:
         if self._source_fields is not None:
             self._source_fields.write(self.sources.friction, self.sources.rain,
                                       self.sources.infiltration)
-        self.t, self.steps = 0.0, 0
+        self.t, self.steps, self.rejections = 0.0, 0, 0
         self.initial_mass = self.mass()
         self._added = 0.0
 
@@ -634,6 +639,31 @@ class Simulation2D:
         """Warn once per side and event (as ``Simulation.run`` does)."""
         warn_new_events(self.bc_events, self._reported, stacklevel=4)
 
+    def _predicted_step(self, dt, t_end, adaptive):
+        """One MUSCL–Hancock step: the sides' values at ``t + dt/2`` in the ghosts, the pairs of
+        the members predicted to then (``PlaneSolver._predicted_members``), one forward-Euler
+        update. An adaptive attempt that would leave a depth below round-off is redone
+        without the predictor at half the step, as in 1D (``stepping.control``): MUSCL's
+        positive bound is half the first-order one Hancock runs at."""
+        solver, fld = self._solver, self._fields
+        for attempt in (0, 1):
+            if self._series:
+                self._side_values(self.t + 0.5 * dt)
+            solver.fill_ghosts()
+            fx, fy = ((0.0, 0.0) if attempt else (self._half_inv[0] * dt, self._half_inv[1] * dt))
+            fld.predict_x[None], fld.predict_y[None] = fx, fy
+            solver.rates()
+            if attempt or not adaptive or solver.lowest_depth(dt) >= -self._negative:
+                break
+            solver.discard()
+            dt *= 0.5
+            self.rejections += 1
+        solver.stage(dt, 0.0, self._clip_weights[0])
+        solver.book(dt, 0.0)
+        solver.commit()
+        self.t = self.t + dt if self.t + dt < t_end else float(t_end)
+        self.steps += 1
+
     def _not_running(self, what):
         if self._running:
             raise RuntimeError(f"{what} cannot be called from inside a callback of run()")
@@ -653,6 +683,10 @@ class Simulation2D:
                 dt = t_end - self.t          # nothing moves: no water, no bed
             dt = min(dt, t_end - self.t)
             solver.save()
+            if solver.predicted:
+                self._predicted_step(dt, t_end, adaptive=given is None)
+                done += 1
+                continue
             sources = self._source_fields is not None
             if sources:
                 self._fields.t[None], self._fields.dt[None] = self.t, dt

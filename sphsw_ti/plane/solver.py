@@ -77,7 +77,8 @@ class PlaneFields:
         fb.dense(ti.ij, (4, max(nx, ny))).place(self.side_q_along, self.side_h_along)
         for name, kind in (("shore_depth", real), ("dry_eps2", real), ("xbar_tol", real),
                            ("lam", real), ("clipped", ti.f64), ("t", ti.f64), ("dt", ti.f64),
-                           ("film_speed", ti.f64), ("thin_depth", real)):
+                           ("film_speed", ti.f64), ("thin_depth", real),
+                           ("predict_x", ti.f64), ("predict_y", ti.f64)):
             setattr(self, name, ti.field(kind))
             fb.place(getattr(self, name))
         self._tree = fb.finalize()
@@ -145,6 +146,12 @@ class PlaneSolver:
         # take, computed once per stage (``_member``) for all the pairs it belongs to
         self.member_terms = self.scheme.State.names + self.scheme.Slopes.names
         self.caches_members = self.order == 2    # at order 1 a member is only its state
+        # MUSCL–Hancock: the members' states predicted to t + dt/2 (``_predicted_members``)
+        self.predicted = bool(self.scheme.predicted)
+        if self.predicted and sources is not None:
+            raise ValueError("integrator='hancock' with friction, rain or infiltration is not "
+                             "built in the plane yet (the predictor's half step of the sources); "
+                             "use 'ssprk2'")
         firsts = {}
         for d in self.directions:            # one per step: the direction's n is the same
             firsts.setdefault((d[0], d[1]), d)
@@ -153,9 +160,13 @@ class PlaneSolver:
         G, nx, ny = self.G, self.nx, self.ny
         fb = ti.FieldsBuilder()
         self.pair_values, self.member_values = [], []
+        # MUSCL–Hancock: each particle's predicted velocity (u, v), for the tangential fluxes
+        self.predicted_velocity = []
         for cache, terms, count in ((self.pair_values, self.pair_terms, len(self.directions)),
                                     (self.member_values, self.member_terms,
-                                     len(self.steps_along) if self.caches_members else 0)):
+                                     len(self.steps_along) if self.caches_members else 0),
+                                    (self.predicted_velocity, ("u", "v"),
+                                     1 if self.predicted else 0)):
             for _ in range(count):
                 row = tuple(ti.field(self.real) for _ in terms)
                 fb.dense(ti.ij, (nx + 2 * G, ny + 2 * G)).place(*row, offset=(-G, -G))
@@ -282,8 +293,13 @@ class PlaneSolver:
         side_i, side_j = i + di, j + dj
         if p.mass > 0.0:
             side_i, side_j = i, j
-        u_t = self.scheme.velocity(f.h[side_i, side_j], self._along_tangent(
-            d, f.hu[side_i, side_j], f.hv[side_i, side_j]))
+        u_t = ti.cast(0.0, self.real)
+        if ti.static(self.predicted):       # the member's velocity at t + dt/2
+            u, v = ti.static(self.predicted_velocity[0])
+            u_t = self._along_tangent(d, u[side_i, side_j], v[side_i, side_j])
+        else:
+            u_t = self.scheme.velocity(f.h[side_i, side_j], self._along_tangent(
+                d, f.hu[side_i, side_j], f.hv[side_i, side_j]))
         return p, p.mass * u_t
 
     # ------------------------------------------------------------ kernels
@@ -316,14 +332,13 @@ class PlaneSolver:
         ``c_d t_x`` (``c_d t_y``)."""
         f = self.fields
         K = ti.static(self.reach)
-        for row in ti.static(range(len(self.steps_along) if self.caches_members else 0)):
+        if ti.static(self.predicted):
+            self._predicted_members()
+        for row in ti.static(range(len(self.steps_along) if self.caches_members
+                                   and not self.predicted else 0)):
             for i, j in ti.ndrange((-K, self.nx + K), (-K, self.ny + K)):
                 st, sl = self._member(ti.static(self.member_directions[row]), i, j)
-                for m, name in ti.static(enumerate(self.scheme.State.names)):
-                    self.member_values[row][m][i, j] = st.entries[name]
-                n_state = ti.static(len(self.scheme.State.names))
-                for m, name in ti.static(enumerate(self.scheme.Slopes.names)):
-                    self.member_values[row][n_state + m][i, j] = sl.entries[name]
+                self._keep_member(row, i, j, st, sl)
         for s in ti.static(range(len(self.directions))):
             # the pairs of the particles: from (i - k di, j - k dj) on (dj may be -1)
             lo_i, lo_j, hi_j = ti.static(self._pair_starts(self.directions[s]))
@@ -360,14 +375,150 @@ class PlaneSolver:
                 if ti.static(n_y != 0.0):
                     sums_y = self.scheme.accumulate(sums_y, self._times(c, n_y), ahead, behind)
                     tan_x += self._times(c, -n_y) * (t_ahead - t_behind)
-            _, rate_hu = self.scheme.balance_rates(self._state(AXIS_X, i, j), sums_x)
-            _, rate_hv = self.scheme.balance_rates(self._state(AXIS_Y, i, j), sums_y)
+            own_x, own_y = self._state(AXIS_X, i, j), self._state(AXIS_Y, i, j)
+            if ti.static(self.predicted):        # the source at the predicted state, as in 1D
+                own_x, own_y = self._stored_member(AXIS_X, i, j)[0], self._stored_member(AXIS_Y, i, j)[0]
+            _, rate_hu = self.scheme.balance_rates(own_x, sums_x)
+            _, rate_hv = self.scheme.balance_rates(own_y, sums_y)
             rate_hu, rate_hv = rate_hu - tan_x, rate_hv - tan_y
             if solid:                                # a solid particle holds no water
                 rate_h, rate_hu, rate_hv = 0.0, 0.0, 0.0
             f.rh[i, j] = rate_h
             f.rhu[i, j] = rate_hu
             f.rhv[i, j] = rate_hv
+
+    @ti.func
+    def _keep_member(self, row: ti.template(), i, j, st, sl):
+        """Particle ``(i, j)``'s state and slopes along lattice step ``row`` into
+        ``member_values``."""
+        for m, name in ti.static(enumerate(self.scheme.State.names)):
+            self.member_values[row][m][i, j] = st.entries[name]
+        n_state = ti.static(len(self.scheme.State.names))
+        for m, name in ti.static(enumerate(self.scheme.Slopes.names)):
+            self.member_values[row][n_state + m][i, j] = sl.entries[name]
+
+    @ti.func
+    def _predicted_members(self):
+        """MUSCL–Hancock (van Leer 1984; Toro 2009 §14.4): every member's state at ``t + dt/2``
+        from its limited slopes along x and y (per spacing; ``predict_x = dt / 2dx``,
+        ``predict_y = dt / 2dy``) by the quasi-linear system in ``(H, u, v, X)``:
+
+            H_t = -(u h_x + h u_x) - (v h_y + h v_y),   h_x = X H_x + H X_x
+            u_t = -(u u_x + g H_x) - v u_y
+            v_t = -u v_x - (v v_y + g H_y)
+
+        (the 1D ``RestBalance.predict`` along each axis plus the cross terms, which vanish on a
+        y-invariant scene: then the 1D predictor's bits). The lake at rest (``H_x = H_y = 0``,
+        ``u = v = 0``) is kept exactly. The state itself where a stencil is (nearly) dry, where
+        the predicted depth would not be positive and on a redone attempt (``predict_x = 0``).
+        A ghost is the image of the interior's prediction (``_image``: a wall's mirror, a
+        period's copy, so its pairs keep the wall's zero mass flux and the period's
+        conservation to the bit), or, beyond an open side, its state (the side's values at
+        ``t + dt/2`` already). Slopes stay those at ``t``; each step's member record gets the
+        predicted state, the predicted velocity goes to the tangential fluxes."""
+        K = ti.static(self.reach)
+        g = self.real(self.scheme.g_value)
+        u_field, v_field = ti.static(self.predicted_velocity[0])
+        for i, j in ti.ndrange((-K, self.nx + K), (-K, self.ny + K)):
+            a, b, sx, sy, given = self._image(i, j)
+            h, H, X, u, v = self._predicted_at(a, b, given)
+            u, v = sx * u, sy * v
+            c = ti.sqrt(g * H)
+            u_field[i, j], v_field[i, j] = u, v
+            for row in ti.static(range(len(self.steps_along))):
+                d = ti.static(self.member_directions[row])
+                di, dj, _, n_x, n_y = ti.static(d)
+                st = self.scheme.State.type(h=h, H=H, u=u, X=X, c=c)
+                if ti.static(di == 0):
+                    st.u = v
+                elif ti.static(dj != 0):              # a diagonal: its normal velocity
+                    st.u = u * self.real(n_x) + v * self.real(n_y)
+                self._keep_member(row, i, j, st, self._member(d, i, j)[1])
+
+    @ti.func
+    def _predicted_at(self, i, j, given):
+        """``(h, H, X, u, v)`` of particle ``(i, j)`` at ``t + dt/2`` (``_predicted_members``);
+        its state at ``t`` where ``given``."""
+        f = self.fields
+        g = self.real(self.scheme.g_value)
+        fx, fy = self.real(f.predict_x[None]), self.real(f.predict_y[None])
+        st_x, sl_x = self._member(AXIS_X, i, j)
+        st_y, sl_y = self._member(AXIS_Y, i, j)
+        h, H, X, u, v = st_x.h, st_x.H, st_x.X, st_x.u, st_y.u
+        if sl_x.dry == 0.0 and sl_y.dry == 0.0 and fx != 0.0 and given == 0:
+            limit = ti.static(self.scheme.limiter)
+            one = ti.Vector([1.0, 1.0], dt=self.real)
+            v_x = self.scheme.slope(limit, self._across(AXIS_X, i - 1, j, v), v,
+                                    self._across(AXIS_X, i + 1, j, v), one)
+            u_y = self.scheme.slope(limit, self._across(AXIS_Y, i, j - 1, u), u,
+                                    self._across(AXIS_Y, i, j + 1, u), one)
+            h_x = X * sl_x.H + H * sl_x.X
+            h_y = X * sl_y.H + H * sl_y.X
+            H_p = H - fx * (u * h_x + h * sl_x.u) - fy * (v * h_y + h * sl_y.u)
+            u_p = u - fx * (u * sl_x.u + g * sl_x.H) - fy * (v * u_y)
+            v_p = v - fx * (u * v_x) - fy * (v * sl_y.u + g * sl_y.H)
+            dh = H_p - H
+            if h + dh > 0.0:
+                h, H, u, v = h + dh, H + dh, u_p, v_p
+                X = self.scheme.fraction(h, H)
+        return h, H, X, u, v
+
+    @ti.func
+    def _across(self, d: ti.template(), a, b, own):
+        """The velocity component across axis ``d`` (``v`` for x, ``u`` for y) at neighbour
+        ``(a, b)``; ``own``, the particle's, where the neighbour is solid (a wall normal to
+        ``d`` keeps it)."""
+        f = self.fields
+        out = self.scheme.velocity(f.h[a, b], f.hv[a, b])
+        if ti.static(d[0] == 0):
+            out = self.scheme.velocity(f.h[a, b], f.hu[a, b])
+        if ti.static(self.obstacles):
+            if f.solid[a, b] != 0:
+                out = own
+        return out
+
+    @ti.func
+    def _image(self, i, j):
+        """``(a, b, s_x, s_y, given)``: the particle whose state ghost ``(i, j)`` is, as
+        ``fill_ghosts`` makes it (the y sides last, from the x sides' ghosts at the
+        corners): ``(a, b)`` inside with the velocity signs ``s_x``, ``s_y`` (-1 across a wall;
+        a period's copy keeps them); ``given = 1`` beyond an open side where its rule holds
+        (then ``(a, b) = (i, j)``). An inside particle is its own image."""
+        a, b = i, j
+        sx, sy = self.real(1.0), self.real(1.0)
+        given = 0
+        for axis in ti.static((1, 0)):
+            n = ti.static(self.nx if axis == 0 else self.ny)
+            at = b if ti.static(axis == 1) else a
+            along = self._line_image(1, a) if ti.static(axis == 1) else b
+            for end in ti.static(range(2)):
+                side = ti.static(2 * axis + end)
+                kind = ti.static(self.kinds[side])
+                lo, hi = ti.static(self.segment_range[side])
+                beyond = at < 0 if ti.static(end == 0) else at >= n
+                if beyond and given == 0:
+                    open_here = False
+                    if ti.static(self.open[side]):
+                        open_here = True
+                        if ti.static(not self.whole_side[side]):
+                            open_here = lo <= along and along < hi
+                    if open_here:
+                        given = 1
+                    elif ti.static(kind == PERIODIC):
+                        at = at + n if ti.static(end == 0) else at - n
+                    else:                           # a wall, or beyond a segment
+                        at = -1 - at if ti.static(end == 0) else 2 * n - 1 - at
+                        if ti.static(axis == 0):
+                            sx = -sx
+                        else:
+                            sy = -sy
+            if ti.static(axis == 1):
+                b = at
+            else:
+                a = at
+        if given != 0:
+            a, b = i, j
+        return a, b, sx, sy, given
 
     @ti.func
     def _book_crossing(self, d: ti.template(), i, j, c, ahead, behind):
@@ -427,7 +578,7 @@ class PlaneSolver:
                     self._copy_ghost(axis, end, ghost, c, m, kind == PERIODIC)
                 elif ti.static(whole):
                     self._open_ghost(axis, end, ghost, c)
-                elif lo <= c < hi:
+                elif lo <= self._line_image(axis, c) < hi:
                     self._open_ghost(axis, end, ghost, c)
                 else:                          # beyond the open segment: a wall
                     self._copy_ghost(axis, end, ghost, c, m, False)
@@ -458,8 +609,12 @@ class PlaneSolver:
         n = ti.static(self.nx if axis == 0 else self.ny)
         normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
         side = ti.static(2 * axis + end)
-        along = ti.min(ti.max(c, 0), ti.static((self.ny if axis == 0 else self.nx) - 1))
-        edge = self._index(axis, 0 if end == 0 else n - 1, along)
+        along = ti.min(ti.max(self._line_image(axis, c), 0),
+                       ti.static((self.ny if axis == 0 else self.nx) - 1))
+        # the edge on the line itself: at a corner the other side's ghost (filled first), so
+        # a corner is the rule on a wall's mirror or a period's copy, as its neighbours are
+        # (MUSCL–Hancock's cross slopes read it); far fields and values at the side's end
+        edge = self._index(axis, 0 if end == 0 else n - 1, c)
         h_e = f.h[edge]
         g = self.real(self.scheme.g_value)
         zero = h_e * 0
@@ -487,12 +642,51 @@ class PlaneSolver:
         tangent[ghost] = h_g * self.scheme.velocity(h_e, tangent[edge])
 
     @ti.func
+    def _line_image(self, axis: ti.template(), c):
+        """The position along a side of line ``c`` of ``axis`` (its far field, its values
+        along the side, its segment): ``c`` itself, or for a corner line beyond the other
+        axis's sides (only the y sides' lines run over the x ghosts) the line it images there,
+        ``c + nx`` (``c - nx``) across a period, ``-1 - c`` (``2 nx - 1 - c``) across a wall, so a
+        corner ghost is its image's ghost to the bit; beyond an open side, ``c``."""
+        out = c
+        if ti.static(axis == 1):
+            nx = ti.static(self.nx)
+            left, right = ti.static(self.kinds[0], self.kinds[1])
+            if c < 0:
+                if ti.static(left == PERIODIC):
+                    out = c + nx
+                elif ti.static(left == WALL):
+                    out = -1 - c
+            elif c >= nx:
+                if ti.static(right == PERIODIC):
+                    out = c - nx
+                elif ti.static(right == WALL):
+                    out = 2 * nx - 1 - c
+        return out
+
+    @ti.func
     def _index(self, axis: ti.template(), along, across):
         """The lattice index of position ``along`` on the line ``across`` of ``axis``."""
         out = ti.Vector([along, across])
         if ti.static(axis == 1):
             out = ti.Vector([across, along])
         return out
+
+    @ti.kernel
+    def lowest_depth(self, dt: ti.f64) -> ti.f64:
+        """``min (h + dt dh/dt)`` over the fluid particles: a predicted attempt whose depth
+        falls below round-off is redone (``Simulation2D``)."""
+        f = self.fields
+        low = ti.cast(0.0, ti.f64)
+        for i, j in ti.ndrange(self.nx, self.ny):
+            ti.atomic_min(low, ti.cast(f.h[i, j] + self.real(dt) * f.rh[i, j], ti.f64))
+        return low
+
+    @ti.kernel
+    def discard(self):
+        """A rejected attempt's booked crossings cleared (its rates are recomputed)."""
+        for s in range(4):
+            self.fields.inflow_rate[s] = 0.0
 
     @ti.kernel
     def book(self, dt: ti.f64, a: ti.f64):
