@@ -575,6 +575,26 @@ def test_muscl_hancock_in_the_plane_says_what_it_does_not_take():
         Simulation2D(DOMAIN, (6, 6), integrator="hancock", order=1)
 
 
+def test_corner_ghosts_between_a_period_and_an_open_side_keep_the_mass():
+    """Diagonal pairs at order 2 across periodic x sides beside open y sides (a random state,
+    a far field varying along the bottom): the corner ghosts are their periodic images'
+    ghosts, so the pairs across the period cancel and the mass balance closes (it was off by
+    6.6e-3 when a corner took the open rule of the clamped edge particle)."""
+    rng = np.random.default_rng(4)
+    n = (14, 10)
+    h = rng.uniform(0.2, 1.0, n)
+    sim = Simulation2D(DOMAIN, n, topography=rng.uniform(0, 0.3, n), h0=h,
+                       hu0=rng.normal(0, 0.5, n) * h, hv0=rng.normal(0, 0.5, n) * h,
+                       bc={"left": "periodic", "right": "periodic", "bottom": "transmissive",
+                           "top": {"discharge": 0.3}}, diagonal=0.3, order=2,
+                       far_field=lambda x, y: 0.5 + 0.3 * np.sin(3 * x))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)     # the top's regime may not allow q
+        sim.run(1e9, max_steps=150)
+    booked = sim.mass_balance()
+    assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
+
+
 def test_set_state_books_the_water_added_by_hand():
     sim = Simulation2D(((0.0, 1.0), (0.0, 1.0)), (12, 10), topography=lambda x, y: 0.2 * x,
                        h0=lambda x, y: np.maximum(0.5 - 0.2 * x, 0.0))
