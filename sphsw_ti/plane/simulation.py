@@ -260,7 +260,8 @@ class Simulation2D:
         nx, ny = lattice.shape
         directions = 2 * lattice.reach + (2 if self.diagonal > 0.0 else 0)    # of the pairs
         steps = 2 + (2 if self.diagonal > 0.0 else 0)
-        cached = cached_reals(options.order, directions, steps)
+        cached = cached_reals(options.order, directions, steps,
+                              predicted=integrator == "hancock" and options.order == 2)
         real_bytes = 8 if options.dtype == "f64" else 4
         memory.check_fits(f"n=({nx}, {ny})",
                           nx * ny * (memory.PLANE_PARTICLE_BYTES + real_bytes * cached), hint="n")
@@ -315,13 +316,15 @@ class Simulation2D:
         # values along a side: each profile's particles' coordinates, the host's copy of the
         # fields the ghosts read them from
         self._limit = limit
-        self._profiles = {
-            (side, key): (SIDES_2D.index(side), *self._segments[side],
-                          (Y[0, :] if side in ("left", "right") else X[:, 0])[slice(*self._segments[side])])
-            for (side, key), series in self._series.items() if isinstance(series, SideProfile)}
+        coords = {side: (Y[0, :] if side in ("left", "right") else X[:, 0])
+                  [slice(*self._segments[side])] for side in SIDES_2D}
+        self._profiles = {(side, key): (SIDES_2D.index(side), *self._segments[side], coords[side])
+                          for (side, key), series in self._series.items()
+                          if isinstance(series, SideProfile)}
         along = tuple(tuple((side, key) in self._profiles for key in ("discharge", "height"))
                       for side in SIDES_2D)
-        self._along_values = {key: np.zeros(fld.side_q_along.shape) for key in ("discharge", "height")}
+        self._along_values = {key: np.zeros(fld.side_q_along.shape)
+                              for key in ("discharge", "height")}
         key = (choices, specs, segments, pairs, bound_factor, spec, self.solid is not None,
                self._far_is_edge, along)
         self._solver = fld.solvers.get(key)

@@ -11,7 +11,8 @@ discharge, and the tangential momentum carried upwind by the pair's mass flux:
 velocity of the upwind member by the sign of the mass flux). Each axis's terms are the 1D
 scheme's, so the lake at rest holds along each axis by the 1D proof, term by term, and every
 pair term is the same for both members, so the mass is conserved to round-off
-(docs/plane.md). Stages are the 1D integrators' (``stepping.integrators.STAGE_WEIGHTS``).
+(docs/plane.md). Stages are the 1D integrators' (``stepping.integrators.STAGE_WEIGHTS``);
+MUSCL–Hancock's one stage reads members predicted to ``t + dt/2`` (``_predicted_members``).
 """
 import taichi as ti
 
@@ -28,10 +29,12 @@ PAIR_TERMS = 7        # a pair's record off flat beds (RestBalance.Pair) and its
 MEMBER_TERMS = 9      # a particle's state (h, H, u, X, c) and slopes (H, u, X, dry)
 
 
-def cached_reals(order, directions, steps) -> int:
+def cached_reals(order, directions, steps, predicted=False) -> int:
     """Reals per particle that ``PlaneSolver`` keeps for one stage: each direction's pair
-    values, and at order 2 each lattice step's member states and slopes."""
-    return PAIR_TERMS * directions + (MEMBER_TERMS * steps if order == 2 else 0)
+    values, at order 2 each lattice step's member states and slopes, and MUSCL–Hancock's
+    predicted velocity."""
+    return (PAIR_TERMS * directions + (MEMBER_TERMS * steps if order == 2 else 0)
+            + (2 if predicted else 0))
 
 
 @ti.data_oriented
@@ -377,7 +380,8 @@ class PlaneSolver:
                     tan_x += self._times(c, -n_y) * (t_ahead - t_behind)
             own_x, own_y = self._state(AXIS_X, i, j), self._state(AXIS_Y, i, j)
             if ti.static(self.predicted):        # the source at the predicted state, as in 1D
-                own_x, own_y = self._stored_member(AXIS_X, i, j)[0], self._stored_member(AXIS_Y, i, j)[0]
+                own_x = self._stored_member(AXIS_X, i, j)[0]
+                own_y = self._stored_member(AXIS_Y, i, j)[0]
             _, rate_hu = self.scheme.balance_rates(own_x, sums_x)
             _, rate_hv = self.scheme.balance_rates(own_y, sums_y)
             rate_hu, rate_hv = rate_hu - tan_x, rate_hv - tan_y
