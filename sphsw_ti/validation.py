@@ -115,10 +115,17 @@ def profile(name, value, x, *, nonnegative=False, limit=None):
         raise ValueError(f"{name} must be finite everywhere (found NaN or Inf)")
     if nonnegative and np.any(arr < 0.0):
         raise ValueError(f"{name} must be >= 0 everywhere (min {arr.min():.3g})")
-    if limit is not None and arr.size and np.abs(arr).max() > limit:
-        raise ValueError(f"{name} must be within +-{limit:.3g} (the fluxes overflow beyond), "
-                         f"got {np.abs(arr).max():.3g}")
+    if limit is not None and arr.size:
+        within_limit(name, float(np.abs(arr).max()), limit)
     return arr
+
+
+def within_limit(name, peak, limit, at=""):
+    """A ``ValueError`` unless ``peak <= limit``, the largest magnitude the pair fluxes take
+    without overflow (``magnitude_limit``); ``at``: where it was met (e.g. `` at t=2``)."""
+    if peak > limit:
+        raise ValueError(f"{name} must be within +-{limit:.3g} (the fluxes overflow beyond), "
+                         f"got {peak:.3g}{at}")
 
 
 def plane_profile(name, value, X, Y, *, low=None, limit=None) -> np.ndarray:
@@ -141,7 +148,6 @@ def plane_profile(name, value, X, Y, *, low=None, limit=None) -> np.ndarray:
         raise ValueError(f"{name} must be finite everywhere")
     if low is not None and np.any(arr < low):
         raise ValueError(f"{name} must be >= {low}, got {arr.min():g}")
-    if limit is not None and arr.size and np.abs(arr).max() > limit:
-        raise ValueError(f"{name} must be within +-{limit:.3g} (the fluxes overflow beyond), "
-                         f"got {np.abs(arr).max():.3g}")
+    if limit is not None and arr.size:
+        within_limit(name, float(np.abs(arr).max()), limit)
     return arr

@@ -30,7 +30,8 @@ from ..scheme.base import depth_thresholds
 from ..sources.terms import SourceTerms, fields_for
 from ..boundaries.series import check_values
 from ..stepping.integrators import STAGE_WEIGHTS, clip_weights, stage_times
-from ..validation import finite_number, integer, magnitude_limit, plane_profile, shown
+from ..validation import (finite_number, integer, magnitude_limit, plane_profile, shown,
+                          within_limit)
 from .lattice import SIDES_2D, PlaneLattice
 from .obstacles import solid_mask
 from .solver import PLANE_POOL, PlaneSolver, cached_reals
@@ -138,10 +139,7 @@ class SideProfile:
             raise ValueError(f"{where} {self.key}: a callable of (s, t) must return one value or "
                              f"one per particle of the side ({s.size}), got shape {out.shape}")
         check_values(where, self.key, out, np.full(s.shape, t))
-        peak = float(np.abs(out).max())
-        if peak > limit:
-            raise ValueError(f"{where} {self.key} must be within +-{limit:.3g} (the fluxes "
-                             f"overflow beyond), got {peak:.3g} at t={t:g}")
+        within_limit(f"{where} {self.key}", float(np.abs(out).max()), limit, at=f" at t={t:g}")
         return out
 
 
@@ -581,9 +579,8 @@ class Simulation2D:
             else:
                 value = series(t)
                 check_values(f"{where} {key}", key, np.array([value]), np.array([t]))
-                if series.is_callable and abs(value) > self._limit:
-                    raise ValueError(f"{where} {key} must be within +-{self._limit:.3g} (the "
-                                     f"fluxes overflow beyond), got {value:.3g} at t={t:g}")
+                if series.is_callable:
+                    within_limit(f"{where} {key}", abs(value), self._limit, at=f" at t={t:g}")
                 (fld.side_q if key == "discharge" else fld.side_h)[SIDES_2D.index(side)] = value
                 now[(side, key)] = float(value)
             if series.is_callable:

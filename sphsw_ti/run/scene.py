@@ -19,7 +19,7 @@ from ..boundaries.specs import parse_bc_series, tabled
 from ..discretization.lattice import SIDES, UniformLattice
 from ..scheme.base import depth_thresholds
 from ..sources import specs as source_specs
-from ..validation import magnitude_limit, profile, shown
+from ..validation import magnitude_limit, profile, shown, within_limit
 from .options import Options, check_cfl, unknown_option
 from .solver import Choices, continues_ghosts
 
@@ -57,9 +57,8 @@ def check_bc_magnitudes(bc, series, limit, sides=SIDES):
         for key, value in (("discharge", spec.q), ("height", spec.h)):
             s = series.get((side, key))
             peak = s.peak() if s is not None else abs(value)
-            if peak is not None and peak > limit:
-                raise ValueError(f"bc ({side}) {key} must be within +-{limit:.3g} (the fluxes "
-                                 f"overflow beyond), got {peak:.3g}")
+            if peak is not None:
+                within_limit(f"bc ({side}) {key}", peak, limit)
 
 
 @dataclass(frozen=True)
