@@ -71,6 +71,24 @@ def test_a_case_with_a_hydrograph_through_a_gap_books_it(tmp_path):
     assert record["mass_balance"]["relative"] <= 1e-13
 
 
+def test_a_case_with_a_discharge_table_along_a_side_books_it(tmp_path):
+    """``bc = {left = {discharge = q, discharge_along = [[s, factor], ...]}}``: the discharge
+    varies along the side as the table says (no code in the case file): the booked inflow is
+    the plain side's times the mean of the factors at the side's particles (within 1 %; the
+    dam break reaching the side makes both 4 % more than ``q t`` width), and the mass balance
+    closes."""
+    plain = json.loads((run(tmp_path / "a", write(tmp_path, BASE + 'bc = {left = {discharge = 0.2}}\n'))
+                        / "c.json").read_text())
+    text = BASE + ('bc = {left = {discharge = 0.2, discharge_along = [[-1.0, 0.5], [0.0, 0.5], '
+                   '[1.0, 2.0]]}}\n')
+    record = json.loads((run(tmp_path / "b", write(tmp_path, text)) / "c.json").read_text())
+    y = -1.0 + (np.arange(12) + 0.5) * 2.0 / 12
+    factor = float(np.interp(y, [-1.0, 0.0, 1.0], [0.5, 0.5, 2.0]).mean())
+    assert record["mass_balance"]["inflow_left"] == pytest.approx(
+        factor * plain["mass_balance"]["inflow_left"], rel=1e-2)
+    assert record["mass_balance"]["relative"] <= 1e-13
+
+
 @pytest.mark.parametrize("name, extra", [
     ("partial_dam_break", ["--n", "24", "--t-end", "0.5"]),          # open side, an emerged dam
     ("leveque_2d", ["--n", "20,10", "--t-end", "0.02"]),             # transmissive all round
@@ -134,6 +152,8 @@ def test_run_npz_plot_round_trip_with_frames_and_gauges(tmp_path, capsys):
     (BASE + 'bc = {left = "wall", front = "wall"}\n', "bc: unknown side 'front'"),
     (BASE + 'bc = {left = "periodic"}\n', "left and right must both be periodic"),
     (BASE + "bc = {discharge = 1e300}\n", "bc left discharge = 1e+300 must lie within"),
+    (BASE + 'bc = {left = {discharge = 0.1, discharge_along = [[0.5, 1.0], [0.1, 2.0]]}}\n',
+     "bc (left) discharge_along must hold finite numbers with s increasing"),
     (BASE.replace("n = [12, 12]", "n = [12, 0]"), "n must be [nx, ny] with positive integers"),
     (BASE.replace("n = [12, 12]", "n = [12, 12, 3]"), "n must be [nx, ny] in a 2D case"),
     (BASE.replace("[[-1.0, 1.0], [-1.0, 1.0]]", "[[1.0, -1.0], [-1.0, 1.0]]"), "domain along x must be"),

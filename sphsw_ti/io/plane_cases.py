@@ -30,7 +30,8 @@ problem. Sides (``bc``) are ``"wall"``, ``"periodic"`` (both sides of an axis),
 ``"transmissive"``, ``{discharge = q}``, ``{height = h}`` or both (constants or in time; ``q``
 per unit width along +x on the left and right sides, +y on the bottom and top; with
 ``segment = [a, b]`` on the particles whose coordinate along the side lies in ``[a, b]``, a
-wall elsewhere; ``{transmissive = true, segment = [a, b]}`` an open gap); a side left out of
+wall elsewhere; ``{transmissive = true, segment = [a, b]}`` an open gap; ``discharge_along =
+[[s, factor], ...]`` / ``height_along`` scale the side's value along it, linearly in ``s``); a side left out of
 the table is a wall. Every key is checked on load and an unknown one is refused by name; the 1D
 keys with no meaning here are refused with the reason (``[particles]``: irregular particles are
 1D; ``[gauges] x``: gauges in the plane are points). ``[friction]``, ``rain`` and

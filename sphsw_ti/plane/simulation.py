@@ -77,9 +77,11 @@ def parse_sides_series(bc, *, base=None) -> tuple:
     along the side (``y`` on the left and right, ``x`` on the bottom and top) lies in
     ``[a, b]``, a wall elsewhere (an inflow through a gap, a breach, an outlet;
     ``{"transmissive": True, "segment": (a, b)}`` for an open gap). A value varying along
-    the side is a callable of ``(s, t)`` (``SideProfile``; the spec then reads ``"series"``)."""
-    if isinstance(bc, str) or (isinstance(bc, dict) and bc
-                               and set(bc) <= {"discharge", "height", "segment", "transmissive"}):
+    the side is a callable of ``(s, t)`` (``SideProfile``; the spec then reads ``"series"``),
+    or, as case files write it, ``"discharge_along"`` / ``"height_along"``: a table ``[(s,
+    factor), ...]`` that scales the side's value (``q(s, t) = q(t) factor(s)``, linear in
+    ``s``, held at its ends)."""
+    if isinstance(bc, str) or (isinstance(bc, dict) and bc and set(bc) <= SIDE_KEYS):
         bc = {side: bc for side in SIDES_2D}
     if not isinstance(bc, dict):
         raise ValueError(f"bc must be a side spec or a dict of {list(SIDES_2D)}, got {shown(bc)}")
@@ -95,6 +97,11 @@ def parse_sides_series(bc, *, base=None) -> tuple:
             segment = _segment(side, given.pop("segment"), given)
             if "transmissive" in given:          # {"transmissive": True, "segment": (a, b)}
                 given = "transmissive"
+        given, tables = _along_tables_of(side, given)
+        if tables:        # value(t) times the table's factor(s): values along the side
+            _, base_series = _parse_side(given, side, base)
+            given = {**given, **{key: _along_product(key, base_series.get(key), given[key],
+                                                     table) for key, table in tables.items()}}
         given, profiles = _profiles_of(given)
         spec, series = _parse_side(given, side, base)
         series.update({key: SideProfile(key, func) for key, func in profiles.items()})
@@ -169,6 +176,55 @@ def _profiles_of(given) -> tuple:
     return {**given, **{key: _placeholder_in_time for key in profiles}}, profiles
 
 
+SIDE_KEYS = {"discharge", "height", "segment", "transmissive", "discharge_along", "height_along"}
+
+
+def _along_tables_of(side, given) -> tuple:
+    """``(given, {key: (s, factor)})``: a side's tables ``discharge_along`` / ``height_along``
+    (``[(s, factor), ...]``, ``s`` increasing along the side) taken out of its spec, each
+    checked; its value (``discharge`` / ``height``) must be given beside it."""
+    if not isinstance(given, dict):
+        return given, {}
+    tables = {}
+    for key in ("discharge", "height"):
+        name = f"{key}_along"
+        if name not in given:
+            continue
+        if key not in given:
+            raise ValueError(f"bc ({side}) {name} needs {key} beside it (the value it scales)")
+        if _takes_s_and_t(given[key]):
+            raise ValueError(f"bc ({side}) {name} cannot scale a {key} that is already a "
+                             f"callable of (s, t)")
+        try:
+            table = np.array(given[name], dtype=np.float64)
+        except (TypeError, ValueError):
+            table = None
+        if table is None or table.ndim != 2 or table.shape[1] != 2 or len(table) < 1:
+            raise ValueError(f"bc ({side}) {name} must be a table [(s, factor), ...], got "
+                             f"{shown(given[name])}")
+        if not np.isfinite(table).all() or (np.diff(table[:, 0]) <= 0).any():
+            raise ValueError(f"bc ({side}) {name} must hold finite numbers with s increasing, "
+                             f"got {shown(given[name])}")
+        if key == "height" and (table[:, 1] <= 0).any():
+            raise ValueError(f"bc ({side}) {name} factors must be > 0 (a height stays > 0)")
+        tables[key] = (table[:, 0].copy(), table[:, 1].copy())
+    if not tables:
+        return given, {}
+    return {k: v for k, v in given.items() if not k.endswith("_along")}, tables
+
+
+def _along_product(key, series, constant, table):
+    """The callable of ``(s, t)`` a tabled side value is: its value at ``t`` (``series``, or
+    the number ``constant``) times the table's factor at ``s`` (linear, held at its ends)."""
+    s_table, factor = table
+
+    def along_table(s, t):
+        value = series(t) if series is not None else float(constant)
+        return value * np.interp(s, s_table, factor)
+    along_table.__name__ = f"{key}_along"
+    return along_table
+
+
 def _placeholder_in_time(t):
     return 1.0
 
@@ -176,7 +232,8 @@ def _placeholder_in_time(t):
 def _segment(side, segment, rest) -> tuple:
     """``(a, b)``, ``a < b`` finite, of a side that has a discharge, a height or both, or is
     ``{"transmissive": True}``."""
-    valued = isinstance(rest, dict) and rest and set(rest) <= {"discharge", "height"}
+    valued = isinstance(rest, dict) and rest and set(rest) <= SIDE_KEYS - {"segment",
+                                                                         "transmissive"}
     if not (valued or rest == {"transmissive": True}):
         raise ValueError(f"bc ({side}) segment needs a discharge, a height or both on the side, "
                          f"or transmissive = true (the side is a wall beyond the segment); got "
