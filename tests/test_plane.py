@@ -147,7 +147,6 @@ def test_a_dam_break_at_any_angle_to_the_lattice_has_the_same_error():
     (dict(topography=np.zeros((3, 3))), "topography must be a number"),
     (dict(hu0=lambda x, y: 1 / 0), "hu0\\(x, y\\) raised ZeroDivisionError"),
     (dict(balance="moving"), "balance='moving' is not built in the plane yet"),
-    (dict(integrator="hancock", rain=0.01), "integrator='hancock' with friction, rain"),
     (dict(diagonal=1.0), "diagonal must be <= 0.9"),
     (dict(h0="1.0"), "h0 must be a number"),
     (dict(hv0=True), "hv0 must be a number"),
@@ -498,8 +497,6 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
         scene["rain"] = [None, rate, lambda x, y: rate * x * y,
                          {"times": [0.0, 0.01], "rates": [rate, 0.0]}][extra.integers(4)]
         scene["infiltration"] = [None, float(extra.uniform(0, 0.02))][extra.integers(2)]
-        if scene["integrator"] == "hancock":       # not built with sources in the plane
-            scene["integrator"] = "ssprk2"
     return scene
 
 
@@ -567,10 +564,7 @@ def test_a_rejected_muscl_hancock_attempt_is_redone_at_half_the_step():
 
 
 def test_muscl_hancock_in_the_plane_says_what_it_does_not_take():
-    """MUSCL–Hancock with friction, rain or infiltration (its predictor's half step of the
-    sources is not built in the plane) and at order 1 are refused, naming the option."""
-    with pytest.raises(ValueError, match="integrator='hancock' with friction"):
-        Simulation2D(DOMAIN, (6, 6), integrator="hancock", friction={"manning": 0.03})
+    """MUSCL–Hancock at order 1 is refused, naming the option."""
     with pytest.raises(ValueError, match="hancock"):
         Simulation2D(DOMAIN, (6, 6), integrator="hancock", order=1)
 
@@ -617,21 +611,30 @@ def test_set_state_books_the_water_added_by_hand():
 @pytest.mark.parametrize("seed", range(8))
 def test_random_scenes_with_sources_stay_finite_positive_and_closed(seed):
     """The random family with friction, rain and infiltration: the mass balance closes with
-    the rained and infiltrated volumes booked."""
+    the rained and infiltrated volumes booked; under MUSCL–Hancock too (its predictor's half
+    step of the sources books nothing: the update books the step's)."""
     assert_sane_after(random_plane_scene(seed, sources=True))
+    scene = random_plane_scene(seed, sources=True)
+    scene.update(order=2, integrator="hancock")
+    assert_sane_after(scene)
 
 
 @pytest.mark.heavy
-@pytest.mark.parametrize("order, friction, rain, infiltration, low", [
-    (2, {"darcy": 0.05}, {"times": [0.0, 0.5], "rates": [0.01, "ramp"]}, 0.002, 0.3),
-    pytest.param(1, {"manning": 0.03}, 0.01, None, 0.3, marks=pytest.mark.heavy),
-    pytest.param(2, {"linear": 0.1}, None, None, 0.5, marks=pytest.mark.heavy)])
-def test_sources_of_a_y_invariant_scene_give_the_1d_bits(order, friction, rain, infiltration,
-                                                         low):
+@pytest.mark.parametrize("order, integrator, friction, rain, infiltration, low", [
+    (2, "ssprk2", {"darcy": 0.05}, {"times": [0.0, 0.5], "rates": [0.01, "ramp"]}, 0.002, 0.3),
+    (2, "hancock", {"manning": 0.03}, {"times": [0.0, 0.5], "rates": [0.01, "ramp"]}, 0.002,
+     0.3),
+    pytest.param(1, "ssprk2", {"manning": 0.03}, 0.01, None, 0.3, marks=pytest.mark.heavy),
+    pytest.param(2, "ssprk2", {"linear": 0.1}, None, None, 0.5, marks=pytest.mark.heavy),
+    pytest.param(2, "hancock", {"darcy": 0.05}, 0.01, None, 0.5, marks=pytest.mark.heavy)])
+def test_sources_of_a_y_invariant_scene_give_the_1d_bits(order, integrator, friction, rain,
+                                                         infiltration, low):
     """Friction, rain (a table in time with a profile) and infiltration along a y-invariant
-    channel (a dam break over a bump that emerges downstream, or not: ``low``): every row the bits of the 1D ``Simulation`` (the vector friction's ``|q|`` is
-    ``|hu|`` exactly when ``hv = 0``), and the same volumes rained and infiltrated."""
-    kw = dict(order=order, integrator="ssprk2", balance="rest", dt=0.0015, friction=friction,
+    channel (a dam break over a bump that emerges downstream, or not: ``low``), under SSP-RK2
+    and MUSCL–Hancock (its predictor's half step of the sources): every row the bits of the
+    1D ``Simulation`` (the vector friction's ``|q|`` is ``|hu|`` exactly when ``hv = 0``), and
+    the same volumes rained and infiltrated."""
+    kw = dict(order=order, integrator=integrator, balance="rest", dt=0.0015, friction=friction,
               infiltration=infiltration)
     bed = lambda x: 0.3 * np.exp(-(x - 6.0) ** 2) + 0.02 * x           # noqa: E731
     dam = lambda x: np.maximum(np.where(x < 4.0, 1.2, low) - bed(x), 0.0)  # noqa: E731

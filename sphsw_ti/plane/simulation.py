@@ -295,7 +295,7 @@ class Simulation2D:
     solver options as for ``Simulation`` (``Options``: ``order``, ``flux``,
     ``limiter``, ``integrator``, ``cfl``, ``dt``, ``banks``, ``kappa``, ``g``, ``dtype``...;
     ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here,
-    ``integrator="hancock"`` MUSCL–Hancock at order 2 without sources);
+    ``integrator="hancock"`` MUSCL–Hancock at order 2);
     ``diagonal``: the diagonal pairs' share of the gradient (``pair_directions``; 0: the
     axis pairs only)."""
 
@@ -701,11 +701,17 @@ class Simulation2D:
         the members predicted to then (``PlaneSolver._predicted_members``), one forward-Euler
         update. An adaptive attempt that would leave a depth below round-off is redone
         without the predictor at half the step, as in 1D (``stepping.control``): MUSCL's
-        positive bound is half the first-order one Hancock runs at."""
+        positive bound is half the first-order one Hancock runs at. Sources act over half the
+        step on the predicted members (``PlaneSolver._sources_half_step``) and over the step on
+        the update, booked there."""
         solver, fld = self._solver, self._fields
+        sources = self._source_fields is not None
         for attempt in (0, 1):
             if self._series:
                 self._side_values(self.t + 0.5 * dt)
+            if sources:                # the predictor's half step reads t, dt and the rain rows
+                fld.t[None], fld.dt[None] = self.t, dt
+                solver.begin_sources(0)
             solver.fill_ghosts()
             fx, fy = ((0.0, 0.0) if attempt else (self._half_inv[0] * dt, self._half_inv[1] * dt))
             fld.predict_x[None], fld.predict_y[None] = fx, fy
@@ -717,7 +723,11 @@ class Simulation2D:
             self.rejections += 1
         solver.stage(dt, 0.0, self._clip_weights[0])
         solver.book(dt, 0.0)
+        if sources:
+            solver.end_sources(0)
         solver.commit()
+        if sources:
+            solver.commit_sources()
         self.t = self.t + dt if self.t + dt < t_end else float(t_end)
         self.steps += 1
 

@@ -151,10 +151,6 @@ class PlaneSolver:
         self.caches_members = self.order == 2    # at order 1 a member is only its state
         # MUSCL–Hancock: the members' states predicted to t + dt/2 (``_predicted_members``)
         self.predicted = bool(self.scheme.predicted)
-        if self.predicted and sources is not None:
-            raise ValueError("integrator='hancock' with friction, rain or infiltration is not "
-                             "built in the plane yet (the predictor's half step of the sources); "
-                             "use 'ssprk2'")
         firsts = {}
         for d in self.directions:            # one per step: the direction's n is the same
             firsts.setdefault((d[0], d[1]), d)
@@ -465,6 +461,27 @@ class PlaneSolver:
             if h + dh > 0.0:
                 h, H, u, v = h + dh, H + dh, u_p, v_p
                 X = self.scheme.fraction(h, H)
+            if ti.static(self.has_sources):
+                h, H, X, u, v = self._sources_half_step(i, j, h, H, X, u, v)
+        return h, H, X, u, v
+
+    @ti.func
+    def _sources_half_step(self, i, j, h, H, X, u, v):
+        """The predicted state after the sources over ``dt/2`` (``SourceTerms.local_plane``, as
+        the 1D predictor's ``StageUpdate.predict``): friction balances the flux terms on a
+        steady flow, and the predicted state must keep that balance. Nothing on an obstacle
+        (it is not in the domain)."""
+        rains = True
+        if ti.static(self.obstacles):
+            rains = self.fields.solid[i, j] == 0
+        if rains:
+            half = self.real(0.5 * self.fields.dt[None])
+            hu0, hv0 = h * u, h * v
+            h_s, hu_s, hv_s, _, _ = self.sources.local_plane(i * self.ny + j, half, h, hu0, hv0)
+            if h_s != h or hu_s != hu0 or hv_s != hv0:        # (no source: the same bits)
+                H = H + (h_s - h)
+                h, X = h_s, self.scheme.fraction(h_s, H)
+                u, v = self.scheme.velocity(h_s, hu_s), self.scheme.velocity(h_s, hv_s)
         return h, H, X, u, v
 
     @ti.func

@@ -172,10 +172,18 @@ class SourceTerms:
         discharge vector, ``q = 2 q* / (1 + sqrt(1 + 4 D |q*|))`` per component with the
         vector's ``|q*| = sqrt(hu*^2 + hv*^2)`` (the root of ``q + dt k |q| q / h^alpha = q*``:
         the same direction, a shorter vector; along an axis, the 1D bits)."""
-        h, rained, removed = self.water(i, dt, h)
+        h, hu, hv, rained, removed = self.local_plane(i, dt, h, hu, hv)
         self._book(i, rained, removed)
+        return h, hu, hv
+
+    @ti.func
+    def local_plane(self, i, dt, h, hu, hv):
+        """``apply_plane`` without the booking: ``(h, hu, hv, rained, infiltrated)`` (the
+        plane's MUSCL–Hancock predictor uses it for its half step, as ``local`` in 1D)."""
+        h, rained, removed = self.water(i, dt, h)
         norm = ti.sqrt(hu * hu + hv * hv)
-        return h, self.friction(i, dt, h, hu, norm), self.friction(i, dt, h, hv, norm)
+        return (h, self.friction(i, dt, h, hu, norm), self.friction(i, dt, h, hv, norm),
+                rained, removed)
 
     @ti.func
     def _book(self, i, rained, removed):
