@@ -421,7 +421,8 @@ class PlaneSolver:
         u_field, v_field = ti.static(self.predicted_velocity[0])
         for i, j in ti.ndrange((-K, self.nx + K), (-K, self.ny + K)):
             a, b, sx, sy, given = self._image(i, j)
-            h, H, X, u, v = self._predicted_at(a, b, given)
+            h, H, X, u, v, sl_x, sl_y = self._predicted_at(a, b, given)
+            own = a == i and b == j        # the axis slopes at (i, j) are those just computed
             u, v = sx * u, sy * v
             c = ti.sqrt(g * H)
             u_field[i, j], v_field[i, j] = u, v
@@ -433,12 +434,22 @@ class PlaneSolver:
                     st.u = v
                 elif ti.static(dj != 0):              # a diagonal: its normal velocity
                     st.u = u * self.real(n_x) + v * self.real(n_y)
-                self._keep_member(row, i, j, st, self._member(d, i, j)[1])
+                sl = sl_x
+                if ti.static(dj == 0):
+                    if not own:
+                        sl = self._member(d, i, j)[1]
+                elif ti.static(di == 0):
+                    sl = sl_y
+                    if not own:
+                        sl = self._member(d, i, j)[1]
+                else:
+                    sl = self._member(d, i, j)[1]
+                self._keep_member(row, i, j, st, sl)
 
     @ti.func
     def _predicted_at(self, i, j, given):
-        """``(h, H, X, u, v)`` of particle ``(i, j)`` at ``t + dt/2`` (``_predicted_members``);
-        its state at ``t`` where ``given``."""
+        """``(h, H, X, u, v)`` of particle ``(i, j)`` at ``t + dt/2`` (``_predicted_members``;
+        its state at ``t`` where ``given``) and its slopes at ``t`` along x and y."""
         f = self.fields
         g = self.real(self.scheme.g_value)
         fx, fy = self.real(f.predict_x[None]), self.real(f.predict_y[None])
@@ -463,7 +474,7 @@ class PlaneSolver:
                 X = self.scheme.fraction(h, H)
             if ti.static(self.has_sources):
                 h, H, X, u, v = self._sources_half_step(i, j, h, H, X, u, v)
-        return h, H, X, u, v
+        return h, H, X, u, v, sl_x, sl_y
 
     @ti.func
     def _sources_half_step(self, i, j, h, H, X, u, v):
