@@ -61,7 +61,7 @@ def rotation():
 
 
 def throughput():
-    for order, integrator in ((2, "ssprk2"), (1, "euler")):
+    for order, integrator in ((2, "ssprk2"), (2, "hancock"), (1, "euler")):
         sim = sphsw_ti.Simulation2D(((-1, 1), (-1, 1)), (1000, 1000), order=order,
                                     integrator=integrator,
                                     topography=lambda x, y: 0.3 * np.exp(-(x ** 2 + y ** 2) / 0.1),
@@ -71,6 +71,29 @@ def throughput():
         sim.run(1e9, max_steps=10)
         wall = time.perf_counter() - start
         print(f"throughput order {order} {integrator}: {1e7 / wall:.3e} particle-steps/s")
+    try:
+        pyclaw_throughput()
+    except ImportError:
+        print("throughput pyclaw: clawpack not installed (pip install -e '.[compare]')")
+
+
+def pyclaw_throughput(t_end=2e-3):
+    """pyclaw's ``sw_aug_2D`` order 2 (the bench's solver) on the bench's circular dam break
+    at 1000 x 1000 cells, a few steps, timed after a short untimed run (its first call)."""
+    from sphsw_ti.bench import plane
+    from sphsw_ti.bench.peer import _quiet_stdout, steps_of
+    warm = plane.pyclaw_controller("dam_break_2d", (1000, 1000))
+    warm.tfinal = 1e-4
+    claw = plane.pyclaw_controller("dam_break_2d", (1000, 1000))
+    claw.tfinal = t_end
+    with _quiet_stdout():
+        warm.run()
+        start = time.perf_counter()
+        claw.run()
+        wall = time.perf_counter() - start
+    steps = steps_of(claw)
+    print(f"throughput pyclaw sw_aug_2D order 2: {1e6 * steps / wall:.3e} cell-steps/s "
+          f"({steps} steps)")
 
 
 if __name__ == "__main__":
