@@ -39,7 +39,7 @@ def test_lake_at_rest_wet_rough_bed_with_each_friction_law(law):
         assert f"friction={law}" in sim.specialized
 
 
-@pytest.mark.parametrize("law", ["manning", "linear"])
+@pytest.mark.parametrize("law", ["manning", pytest.param("linear", marks=pytest.mark.heavy)])
 def test_lake_at_rest_with_shorelines_and_friction(law):
     x = (np.arange(200) + 0.5) * 0.05
     Z = exact.thacker_topography(x, 1.0, 0.5, 10.0) * 0.2 + 0.6 * np.exp(-((x - 7.0) / 0.6) ** 2)

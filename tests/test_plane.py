@@ -825,11 +825,13 @@ def test_values_along_a_side_are_checked_at_each_stage():
     assert series[("right", "discharge")].label == "callable <lambda>(s, t)"
 
 
-def test_a_table_along_a_side_is_its_callable_of_s_and_t():
+@pytest.mark.heavy
+@pytest.mark.parametrize("order, extra", [(1, {"segment": (0.2, 0.8)}), (2, {})])
+def test_a_table_along_a_side_is_its_callable_of_s_and_t(order, extra):
     """``{"discharge": q(t), "discharge_along": [(s, f), ...]}`` (the case files' form) gives
     the bits of the callable ``q(t) f(s)`` (``f`` linear between the table's points, held at
-    its ends), on a segment too; a height table scales the height; bad tables are refused by
-    name."""
+    its ends), on a segment or the whole side; a height table scales the height (the case
+    files' default test: ``test_plane_cases.py -k table_along``)."""
     rng = np.random.default_rng(7)
     s_tab = np.sort(rng.uniform(-0.2, 1.2, 4))
     f_tab = rng.uniform(0.2, 2.0, 4)
@@ -838,18 +840,21 @@ def test_a_table_along_a_side_is_its_callable_of_s_and_t():
 
     def q_t_func(t):
         return np.interp(t, [0.0, 0.02], [0.05, 0.2])
-    kw = dict(h0=0.5, order=2)
-    for extra in ({}, {"segment": (0.2, 0.8)}):
-        bc_tab = {"left": {"discharge": q_t, "discharge_along": table, **extra},
-                  "top": {"height": 0.5, "height_along": [(0.0, 1.0), (1.0, 1.04)]}}
-        bc_fun = {"left": {"discharge": lambda s, t: q_t_func(t) * np.interp(s, s_tab, f_tab),
-                           **extra},
-                  "top": {"height": lambda s, t: 0.5 * np.interp(s, [0.0, 1.0], [1.0, 1.04])}}
-        a = Simulation2D(((0, 1), (0, 1)), (10, 8), bc=bc_tab, **kw).run(0.03)
-        b = Simulation2D(((0, 1), (0, 1)), (10, 8), bc=bc_fun, **kw).run(0.03)
-        for key in ("h", "hu", "hv"):
-            assert np.array_equal(a.state()[key], b.state()[key]), (extra, key)
-        assert a.mass_balance()["inflow_left"] > 0
+    kw = dict(h0=0.5, order=order)
+    bc_tab = {"left": {"discharge": q_t, "discharge_along": table, **extra},
+              "top": {"height": 0.5, "height_along": [(0.0, 1.0), (1.0, 1.04)]}}
+    bc_fun = {"left": {"discharge": lambda s, t: q_t_func(t) * np.interp(s, s_tab, f_tab),
+                       **extra},
+              "top": {"height": lambda s, t: 0.5 * np.interp(s, [0.0, 1.0], [1.0, 1.04])}}
+    a = Simulation2D(((0, 1), (0, 1)), (10, 8), bc=bc_tab, **kw).run(0.03)
+    b = Simulation2D(((0, 1), (0, 1)), (10, 8), bc=bc_fun, **kw).run(0.03)
+    for key in ("h", "hu", "hv"):
+        assert np.array_equal(a.state()[key], b.state()[key]), key
+    assert a.mass_balance()["inflow_left"] > 0
+
+
+def test_bad_tables_along_a_side_are_refused_by_name():
+    table = [(0.0, 1.0), (1.0, 2.0)]
     for spec, match in (({"discharge_along": table}, "needs discharge beside it"),
                         ({"discharge": 0.1, "discharge_along": [(0.5, 1.0), (0.1, 2.0)]},
                          "s increasing"),
@@ -857,7 +862,7 @@ def test_a_table_along_a_side_is_its_callable_of_s_and_t():
                         ({"height": 0.4, "height_along": [(0.0, 1.0), (1.0, 0.0)]}, "> 0"),
                         ({"discharge": lambda s, t: s, "discharge_along": table}, "already a")):
         with pytest.raises(ValueError, match=rf"bc \(left\) .*{match}"):
-            Simulation2D(((0, 1), (0, 1)), (8, 6), bc={"left": spec}, **kw)
+            Simulation2D(((0, 1), (0, 1)), (8, 6), bc={"left": spec})
 
 
 @pytest.mark.heavy
@@ -902,6 +907,7 @@ def test_a_callable_inflow_bounds_thin_layers_as_its_constant_does(order):
         assert np.array_equal(called.state()[key], const.state()[key])
 
 
+@pytest.mark.heavy
 def test_light_rain_on_a_dry_slope_runs_off():
     """0.5 mm of rain in 50 s on a dry 1:10 slope: the layers stay thinner than the film
     bound's 1 mm, yet the water runs down (the bound counts the rain's fall from the top of the
