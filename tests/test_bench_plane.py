@@ -56,6 +56,8 @@ def test_lattices_keep_the_problems_ratio_and_bad_names_and_sizes_are_refused():
         plane.lattice("leveque_2d", 3)
     with pytest.raises(ValueError, match="plane problem must be one of"):
         plane.setup("dam_break_3d")
+    with pytest.raises(ValueError, match="variant must be one of .*hancock"):
+        plane.sphsw_simulation("dam_break_2d", (8, 8), "muscl")
     with pytest.raises(ValueError, match="problem must be one of .*dam_break_2d"):
         driver.run_bench("/nonexistent/never", problems=["dam_break"], throughput=False)
 
@@ -65,7 +67,8 @@ def test_lattices_keep_the_problems_ratio_and_bad_names_and_sizes_are_refused():
 def test_plane_bench_sets_sphsw_beside_pyclaw_against_a_4x_finer_reference(tmp_path, short):
     res = plane.run(["dam_break_2d"], sizes=[16, 32], repeats=1, log_dir=tmp_path)
     rows = res["rows"]
-    for solver, variant in (("sphsw_ti", plane.SPHSW_VARIANT), ("pyclaw", plane.PYCLAW_VARIANT)):
+    for solver, variant in (("sphsw_ti", plane.SPHSW_VARIANT), ("sphsw_ti", "hancock"),
+                            ("pyclaw", plane.PYCLAW_VARIANT)):
         curve = _by(rows, solver, variant)
         assert [r["n"] for r in curve] == [16, 32] and all(r["status"] == "ok" for r in curve)
         errors = [r["error"] for r in curve]
@@ -79,12 +82,19 @@ def test_plane_bench_sets_sphsw_beside_pyclaw_against_a_4x_finer_reference(tmp_p
     assert all(r["n"] == 4 * 32 and r["lattice"] == "128x128" for r in refs.values())
     assert 0 < refs["sphsw_ti"]["error"] < _by(rows, "sphsw_ti", "default")[-1]["error"]
     # time to accuracy: pyclaw reaches its own error at the middle size in its own time there
-    acc = {r["solver"]: r for r in res["accuracy"]}
+    acc = {r["variant"]: r for r in res["accuracy"]}
+    assert set(acc) == {plane.SPHSW_VARIANT, "hancock", plane.PYCLAW_VARIANT}
     middle = _by(rows, "pyclaw", plane.PYCLAW_VARIANT)[1]
-    assert acc["pyclaw"]["target"] == middle["error"]
-    assert acc["pyclaw"]["time_s"] == pytest.approx(middle["warm_s"])
-    assert acc["pyclaw"]["ratio_to_pyclaw2"] == 1.0
-    assert acc["sphsw_ti"]["time_s"] > 0 and "target: pyclaw at n=32" in acc["sphsw_ti"]["error"]
+    peer = acc[plane.PYCLAW_VARIANT]
+    assert peer["target"] == middle["error"]
+    assert peer["time_s"] == pytest.approx(middle["warm_s"])
+    assert peer["ratio_to_pyclaw2"] == 1.0
+    for variant in (plane.SPHSW_VARIANT, "hancock"):
+        assert acc[variant]["time_s"] > 0 and "target: pyclaw at n=32" in acc[variant]["error"]
+    # the Hancock rows are runs with its integrator: half the default's steps at the same CFL
+    for default, hancock in zip(_by(rows, "sphsw_ti", plane.SPHSW_VARIANT),
+                                _by(rows, "sphsw_ti", "hancock")):
+        assert hancock["steps"] < 0.75 * default["steps"], (default, hancock)
     assert all("final" not in r for r in rows)
 
 
@@ -104,8 +114,9 @@ def test_without_pyclaw_the_plane_rows_are_sphsw_against_its_own_4x_run(tmp_path
     header = (tmp_path / "plane.csv").read_text().splitlines()[0].split(",")
     assert header == plane.COLUMNS
     acc = [r for r in result["accuracy"] if r["problem"] == "dam_break_2d"]
-    assert len(acc) == 1 and "target: sphsw_ti at n=32" in acc[0]["error"]
-    assert math.isnan(acc[0]["ratio_to_pyclaw2"])
+    assert sorted(r["variant"] for r in acc) == sorted(plane.SPHSW_VARIANTS)
+    assert all("target: sphsw_ti at n=32" in r["error"] for r in acc)
+    assert all(math.isnan(r["ratio_to_pyclaw2"]) for r in acc)
     assert "the plane (2D)" in driver.summary(result)
 
 

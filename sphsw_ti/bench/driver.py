@@ -23,7 +23,8 @@ to CSV files and PNG plots in one folder, and a summary table to the terminal:
   ``balance=moving``; ``--quick`` runs them too) side by side with Clawpack order 2 on bump_sub,
   bump, stoker, step and leveque.
 - ``plane.csv``: the plane problems ``dam_break_2d`` and ``leveque_2d`` (``bench/plane.py``):
-  the default ``Simulation2D`` beside Clawpack's ``sw_aug_2D`` order 2 at each ``n``, both
+  the default ``Simulation2D`` and ``integrator="hancock"`` beside Clawpack's ``sw_aug_2D``
+  order 2 at each ``n``, all
   against pyclaw at 4 n block-averaged (and sphsw's own 4 n run where cheap); their time to
   accuracy joins ``time_to_accuracy.csv``.
 - ``throughput.csv``: particle-steps per second against ``n`` for f64/f32, serial/parallel

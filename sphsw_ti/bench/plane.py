@@ -1,6 +1,7 @@
-"""The bench in the plane (issue 24): ``Simulation2D``'s defaults beside Clawpack's
-``sw_aug_2D`` order 2 on the same lattice, both against a reference at ``REFINE`` = 4 times
-finer resolution, block-averaged onto each lattice, from one run.
+"""The bench in the plane (issue 24): ``Simulation2D``'s defaults and its named alternatives
+(``SPHSW_VARIANTS``: MUSCL-Hancock) beside Clawpack's ``sw_aug_2D`` order 2 on the same lattice,
+all against a reference at ``REFINE`` = 4 times finer resolution, block-averaged onto each
+lattice, from one run.
 
 Problems (``PROBLEMS``, the bundled ``io.plane_problems`` at their defaults): ``dam_break_2d``
 (``circular_dam_break``: h 1 in r < 0.55, 0.1 outside over a bump, walls, [-1, 1]^2, t = 0.3)
@@ -51,6 +52,8 @@ EXTRAPOLATION = 10      # the time to accuracy extrapolates at most to this many
 RIEMANN = "sw_aug_2D"
 PYCLAW_VARIANT = f"order=2 {RIEMANN}"
 SPHSW_VARIANT = "default"
+# sphsw's rows: the default and each named alternative worth a row beside it (their options)
+SPHSW_VARIANTS = {SPHSW_VARIANT: {}, "hancock": {"integrator": "hancock"}}
 G = 9.81
 DRY_TOLERANCE = 1e-3
 PYCLAW_BC = {"wall": "wall", "transmissive": "extrap"}
@@ -101,11 +104,14 @@ def errors(problem, h, Z, ref):
 
 
 # ----------------------------------------------------------------------------- solvers
-def sphsw_simulation(problem, shape):
-    """The default ``Simulation2D`` of ``problem`` on ``shape``."""
+def sphsw_simulation(problem, shape, variant=SPHSW_VARIANT):
+    """The ``Simulation2D`` of ``problem`` on ``shape`` with the options of ``variant``
+    (``SPHSW_VARIANTS``; the default: none)."""
     from ..plane.simulation import Simulation2D
+    if variant not in SPHSW_VARIANTS:
+        raise ValueError(f"variant must be one of {sorted(SPHSW_VARIANTS)}, got {variant!r}")
     s = setup(problem)
-    return Simulation2D(s.domain, shape, g=G, **s.scene())
+    return Simulation2D(s.domain, shape, g=G, **s.scene(), **SPHSW_VARIANTS[variant])
 
 
 def pyclaw_controller(problem, shape):
@@ -155,9 +161,10 @@ def _pyclaw_final(claw):
     return np.array(state.q[0]), np.array(state.aux[0])
 
 
-def sphsw_point(problem, n, ref, *, repeats=3):
-    """sphsw's row at ``n``: errors against ``ref``, steps, the final ``(h, Z)`` and the warm
-    time (run once to compile, ``reset()``, run timed; ``harness.measure``)."""
+def sphsw_point(problem, n, ref, *, repeats=3, variant=SPHSW_VARIANT):
+    """sphsw's row at ``n`` (``variant``'s options): errors against ``ref``, steps, the final
+    ``(h, Z)`` and the warm time (run once to compile, ``reset()``, run timed;
+    ``harness.measure``)."""
     t_end = setup(problem).t_end
 
     def run(sim):
@@ -167,7 +174,7 @@ def sphsw_point(problem, n, ref, *, repeats=3):
     def error(sim):
         st = sim.state()
         return _row_errors(problem, st["h"], st["Z"], ref, st["steps"])
-    return measure(lambda: sphsw_simulation(problem, lattice(problem, n)), run, error,
+    return measure(lambda: sphsw_simulation(problem, lattice(problem, n), variant), run, error,
                    repeats=repeats)
 
 
@@ -213,7 +220,8 @@ def sphsw_reference(problem, n_ref):
 def _predicted(rows, n_ref):
     """sphsw's time at ``n_ref`` from its largest measured row, scaled like ``n^3`` (particles
     ``n^2``, steps ``n`` at a fixed CFL); inf without one."""
-    done = [r for r in rows if r["solver"] == "sphsw_ti" and r["status"] == "ok"]
+    done = [r for r in rows if r["solver"] == "sphsw_ti" and r["variant"] == SPHSW_VARIANT
+            and r["status"] == "ok"]
     if not done:
         return math.inf
     last = max(done, key=lambda r: r["n"])
@@ -235,7 +243,8 @@ def problem_sizes(problems, quick=False, sizes=None) -> dict:
 
 def count(problems, sizes_of, have_peer) -> int:
     """Progress steps of ``run`` (a reference or two per problem, a step per row)."""
-    return sum((1 + have_peer) * (len(sizes_of[p]) + 1) for p in problems)
+    return sum(len(sizes_of[p]) * (len(SPHSW_VARIANTS) + have_peer) + 1 + have_peer
+               for p in problems)
 
 
 def run(problems, *, quick=False, sizes=None, peer=True, limit_s=60.0, repeats=3,
@@ -261,9 +270,12 @@ def run(problems, *, quick=False, sizes=None, peer=True, limit_s=60.0, repeats=3
             prog.step(f"plane {p} reference: sphsw_ti at n={n_ref}")
             ref = sphsw_reference(p, n_ref)
         base = {"problem": p, "reference": ref["solver"]}
-        p_rows = _sweep(f"plane sphsw_ti {p}", sizes_of[p],
-                        lambda n: sphsw_point(p, n, ref, repeats=repeats), limit_s, prog,
-                        {**base, "solver": "sphsw_ti", "variant": SPHSW_VARIANT}, power=3)
+        p_rows = []
+        for variant in SPHSW_VARIANTS:
+            p_rows += _sweep(f"plane sphsw_ti {variant} {p}", sizes_of[p],
+                             lambda n: sphsw_point(p, n, ref, repeats=repeats, variant=variant),
+                             limit_s, prog, {**base, "solver": "sphsw_ti", "variant": variant},
+                             power=3)
         if have_peer:
             p_rows += _sweep(f"plane pyclaw {p}", sizes_of[p],
                              lambda n: pyclaw_point(p, n, ref, repeats=repeats), limit_s,
@@ -321,7 +333,7 @@ def _accuracy(problem, rows, sizes, have_peer):
     table = accuracy_table(curves, lambda _: (label, (hit[0]["error"],)))
     for t in table:     # a flat curve extrapolates to any time: past 10x its largest run, none
         longest = max(r["warm_s"] for r in curves if r["solver"] == t["solver"]
-                      and r["status"] == "ok")
+                      and r["variant"] == t["variant"] and r["status"] == "ok")
         if t["how"] == "extrapolated" and t["time_s"] > EXTRAPOLATION * longest:
             t.update(time_s=math.nan, ratio_to_pyclaw2=math.nan,
                      how=f"not reached (extrapolated past {EXTRAPOLATION:g}x its longest run)")

@@ -21,8 +21,8 @@ SECTIONS = (
      "relative L1 of the perturbation against a fine reference) and the warm wall time of a run.",
      ["problem", "solver", "variant", "n", "L1", "error", "steps", "warm_s", "status"]),
     ("plane.csv", "The plane beside Clawpack",
-     "2D problems (`bench/plane.py`): sphsw_ti's default Simulation2D and pyclaw's sw_aug_2D "
-     "order 2 on the same lattice; `error` against the reference of the `reference` column (4x "
+     "2D problems (`bench/plane.py`): sphsw_ti's default Simulation2D, its MUSCL-Hancock "
+     "variant and pyclaw's sw_aug_2D order 2 on the same lattice; `error` against the reference of the `reference` column (4x "
      "finer, block-averaged; dam break: L1(h), LeVeque: the relative L1 of the perturbation), "
      "`error_self` against sphsw_ti's own 4x run; the `reference` rows are those runs.",
      ["problem", "lattice", "solver", "variant", "L1", "error", "error_self", "steps", "warm_s",
