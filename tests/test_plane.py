@@ -89,6 +89,66 @@ def test_a_symmetric_dam_break_stays_symmetric_and_keeps_its_mass(diagonal, inte
     assert abs(sim.mass_balance()["residual"]) <= 1e-14 * sim.initial_mass
 
 
+def random_symmetric_scene(seed):
+    """A seeded random scene with every symmetry of a square lattice: a rough bed and depths
+    (films to deep water, dry patches) symmetric under both mirrors and the exchange of x and
+    y, the same side all round (a discharge along +x / +y reversed on the far sides), and a
+    random order, integrator, flux, kappa, share of diagonal pairs, friction and rain."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(8, 24))
+
+    def symmetric(a):
+        a = a + a[::-1]
+        a = a + a[:, ::-1]
+        return a + a.T
+    Z = symmetric(rng.uniform(0, 1, (n, n)) * rng.choice([0.1, 1.0]))
+    h = symmetric(np.maximum(rng.uniform(-0.5, 1.5, (n, n)), 0) * rng.choice([1e-3, 1.0, 3.0]))
+    side = ["wall", "transmissive", {"height": 0.5}, {"discharge": 0.3}][rng.integers(4)]
+    bc = dict.fromkeys(("left", "right", "bottom", "top"), side)
+    if isinstance(side, dict) and "discharge" in side:
+        bc["right"] = bc["top"] = {"discharge": -side["discharge"]}
+    if rng.random() < 0.3:
+        bc = "periodic"
+    order = int(rng.integers(1, 3))
+    integrator = str(rng.choice(["euler", "ssprk2", "ssprk3"]))
+    if order == 2 and integrator == "euler":
+        integrator = "hancock"
+    kw = dict(topography=Z, h0=h, bc=bc, order=order, integrator=integrator,
+              flux=str(rng.choice(["hll", "rusanov"])), kappa=float(rng.choice([2.0, 3.0])),
+              diagonal=float(rng.choice([0.0, 0.3])))
+    if rng.random() < 0.5:
+        kw["friction"] = {"manning": 0.03}
+    if rng.random() < 0.5:
+        kw["rain"] = 0.02
+    L = float(rng.uniform(0.5, 3))
+    return ((-L, L), (-L, L)), (n, n), kw
+
+
+@pytest.mark.parametrize("seed", [17] + [pytest.param(s, marks=pytest.mark.heavy)
+                                         for s in (2, 5, 10, 1, 4, 7, 13)])
+def test_random_symmetric_scenes_keep_every_symmetry_to_the_bit(seed):
+    """The random symmetric family: after 200 steps both mirrors and the exchange of x and y
+    hold to the bit, and the four sides book the same (the sum of each direction group is
+    the same in either order; corners between two open sides take both orders of the sides'
+    rules; the Hancock predictor adds its x and y terms first). Before, seed 5 (open corners,
+    diagonal pairs) lost the exchange by 1.4e-4 in one step, seed 17 (MUSCL–Hancock,
+    diagonal pairs) a mirror by 1.6e-3 after 40 steps, seed 10 the exchange by 2e-10."""
+    domain, n, kw = random_symmetric_scene(seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)       # the sides' regimes
+        sim = Simulation2D(domain, n, **kw).run(1e9, max_steps=200)
+    st = sim.state()
+    h, hu, hv = st["h"], st["hu"], st["hv"]
+    assert np.array_equal(h, h[::-1]) and np.array_equal(hu, -hu[::-1])
+    assert np.array_equal(hv, hv[::-1])
+    assert np.array_equal(h, h[:, ::-1]) and np.array_equal(hv, -hv[:, ::-1])
+    assert np.array_equal(h, h.T) and np.array_equal(hu, hv.T)
+    booked = sim.mass_balance()
+    sides = [booked[f"inflow_{s}"] for s in ("left", "right", "bottom", "top")]
+    assert max(sides) - min(sides) <= 1e-13 * max(max(map(abs, sides)), 1e-300)
+    assert_closed(booked)
+
+
 @pytest.mark.parametrize("order, integrator", [pytest.param(1, "ssprk2", marks=pytest.mark.heavy),
                                                (2, "ssprk2"),
                                                pytest.param(2, "hancock", marks=pytest.mark.heavy)])
@@ -500,13 +560,21 @@ def random_plane_scene(seed, pairs=False, sources=False, obstacles=False, in_tim
     return scene
 
 
+def assert_closed(booked, rtol=1e-13):
+    """The mass balance closes to ``rtol`` of the largest volume it books (the water held, or
+    what rain, infiltration and the sides moved: a nearly dry scene under rain books volumes
+    far above the water it holds)."""
+    scale = max(abs(v) for k, v in booked.items() if k != "residual")
+    assert abs(booked["residual"]) <= rtol * scale, booked
+
+
 def assert_sane_after(scene, steps=300):
     sim = Simulation2D(scene.pop("domain"), scene.pop("n"), **scene)
     sim.run(1e9, max_steps=steps)
     st, booked = sim.state(), sim.mass_balance()
     assert np.all(np.isfinite(st["h"])) and np.all(np.isfinite(st["hu"])) and np.all(np.isfinite(st["hv"]))
     assert st["h"].min() >= 0.0
-    assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
+    assert_closed(booked)
     return booked
 
 
@@ -586,7 +654,7 @@ def test_corner_ghosts_between_a_period_and_an_open_side_keep_the_mass():
         warnings.simplefilter("ignore", RuntimeWarning)     # the top's regime may not allow q
         sim.run(1e9, max_steps=150)
     booked = sim.mass_balance()
-    assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
+    assert_closed(booked)
 
 
 def test_set_state_books_the_water_added_by_hand():
@@ -707,7 +775,7 @@ def test_random_scenes_around_obstacles_stay_finite_positive_and_closed(seed):
     st, booked = sim.state(), sim.mass_balance()
     assert np.all(np.isfinite(st["h"])) and st["h"].min() >= 0.0
     assert np.all(st["h"][solid] == 0.0) and np.all(st["hu"][solid] == 0.0)
-    assert abs(booked["residual"]) <= 1e-13 * max(booked["initial"], booked["now"])
+    assert_closed(booked)
 
 
 def _symmetric_bump_scene(rng, shape=(30, 16)):

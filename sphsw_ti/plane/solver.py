@@ -138,6 +138,11 @@ class PlaneSolver:
         self.along = tuple((bool(q), bool(h)) for q, h in along)
         self.open = tuple(kind in OPEN for kind in self.kinds)
         self.any_open = any(self.open)
+        # corners between two whole open sides, (x end, y end): their ghosts take both orders
+        # of the two sides' rules (``_fill_open_corner``)
+        self.open_corners = tuple((xe, ye) for xe in range(2) for ye in range(2)
+                                  if all(self.open[s] and self.whole_side[s]
+                                         for s in (xe, 2 + ye)))
         # the pairs (i, j) -> (i + k di, j + k dj): (di, dj, k, n_x, n_y), their c in fields.coef
         self.directions = tuple(directions)
         self.bound_factor = float(bound_factor)        # order 2 (not predicted): 2
@@ -348,11 +353,21 @@ class PlaneSolver:
             solid = False                    # a solid particle: no rates, nothing booked
             if ti.static(self.obstacles):
                 solid = f.solid[i, j] != 0
+            # Each group of directions summed on its own, then the groups: the x and y pairs
+            # of each reach k together, the two diagonals together, so that a mirror or the
+            # exchange of x and y, which permutes the directions within a group, gives the
+            # same sums to the bit (a scene symmetric under them stays so)
             rate_h = ti.cast(0.0, self.real)
             sums_x = self.scheme.start_sums()
             sums_y = self.scheme.start_sums()
             tan_x = ti.cast(0.0, self.real)      # the tangential fluxes' x and y components
             tan_y = ti.cast(0.0, self.real)
+            held = ti.cast(0.0, self.real)       # an x pair's mass rate, until its y pair's
+            diagonal_h = ti.cast(0.0, self.real)
+            diagonal_x = self.scheme.start_sums()
+            diagonal_y = self.scheme.start_sums()
+            diagonal_tx = ti.cast(0.0, self.real)
+            diagonal_ty = ti.cast(0.0, self.real)
             for s in ti.static(range(len(self.directions))):
                 d = ti.static(self.directions[s])
                 di, dj, k, n_x, n_y = ti.static(d)
@@ -364,16 +379,35 @@ class PlaneSolver:
                         ahead, t_ahead = self._wall_pair(d, i, j, True), 0.0
                     if f.solid[i - di * k, j - dj * k] != 0:
                         behind, t_behind = self._wall_pair(d, i, j, False), 0.0
-                rate_h -= c * (ahead.mass - behind.mass)
+                mass = -(c * (ahead.mass - behind.mass))
+                if ti.static(dj == 0):
+                    held = mass
+                elif ti.static(di == 0):
+                    rate_h += held + mass
+                else:
+                    diagonal_h += mass
                 if ti.static(self.any_open):
                     if not solid:
                         self._book_crossing(d, i, j, c, ahead, behind)
-                if ti.static(n_x != 0.0):       # t = (-n_y, n_x)
+                if ti.static(di != 0 and dj != 0):    # t = (-n_y, n_x)
+                    diagonal_x = self.scheme.accumulate(diagonal_x, self._times(c, n_x), ahead,
+                                                        behind)
+                    diagonal_ty += self._times(c, n_x) * (t_ahead - t_behind)
+                    diagonal_y = self.scheme.accumulate(diagonal_y, self._times(c, n_y), ahead,
+                                                        behind)
+                    diagonal_tx += self._times(c, -n_y) * (t_ahead - t_behind)
+                elif ti.static(n_x != 0.0):
                     sums_x = self.scheme.accumulate(sums_x, self._times(c, n_x), ahead, behind)
                     tan_y += self._times(c, n_x) * (t_ahead - t_behind)
-                if ti.static(n_y != 0.0):
+                else:
                     sums_y = self.scheme.accumulate(sums_y, self._times(c, n_y), ahead, behind)
                     tan_x += self._times(c, -n_y) * (t_ahead - t_behind)
+            if ti.static(len(self.directions) > 2 * self.reach):    # the diagonals' group
+                rate_h += diagonal_h
+                sums_x = self.scheme.merge_sums(sums_x, diagonal_x)
+                sums_y = self.scheme.merge_sums(sums_y, diagonal_y)
+                tan_x += diagonal_tx
+                tan_y += diagonal_ty
             own_x, own_y = self._state(AXIS_X, i, j), self._state(AXIS_Y, i, j)
             if ti.static(self.predicted):        # the source at the predicted state, as in 1D
                 own_x = self._stored_member(AXIS_X, i, j)[0]
@@ -465,9 +499,11 @@ class PlaneSolver:
                                     self._across(AXIS_Y, i, j + 1, u), one)
             h_x = X * sl_x.H + H * sl_x.X
             h_y = X * sl_y.H + H * sl_y.X
-            H_p = H - fx * (u * h_x + h * sl_x.u) - fy * (v * h_y + h * sl_y.u)
-            u_p = u - fx * (u * sl_x.u + g * sl_x.H) - fy * (v * u_y)
-            v_p = v - fx * (u * v_x) - fy * (v * sl_y.u + g * sl_y.H)
+            # the x and y terms added before they leave the state: the same sum with x and y
+            # exchanged (a scene symmetric under the exchange stays so, to the bit)
+            H_p = H - (fx * (u * h_x + h * sl_x.u) + fy * (v * h_y + h * sl_y.u))
+            u_p = u - (fx * (u * sl_x.u + g * sl_x.H) + fy * (v * u_y))
+            v_p = v - (fx * (u * v_x) + fy * (v * sl_y.u + g * sl_y.H))
             dh = H_p - H
             if h + dh > 0.0:
                 h, H, u, v = h + dh, H + dh, u_p, v_p
@@ -563,19 +599,24 @@ class PlaneSolver:
 
     @ti.func
     def _book_beyond(self, a, b, amount):
-        """``amount`` into the open side that particle ``(a, b)`` lies beyond (an ``x`` side
-        before a ``y`` side at a corner); nothing for a particle inside or beyond walls."""
-        side = -1
+        """``amount`` into the open side that particle ``(a, b)`` lies beyond (half into each
+        at a corner between two open sides); nothing for a particle inside or beyond walls."""
+        x_side, y_side = -1, -1
         if a < 0 and ti.static(self.open[0]):
-            side = 0
+            x_side = 0
         elif a >= self.nx and ti.static(self.open[1]):
-            side = 1
-        elif b < 0 and ti.static(self.open[2]):
-            side = 2
+            x_side = 1
+        if b < 0 and ti.static(self.open[2]):
+            y_side = 2
         elif b >= self.ny and ti.static(self.open[3]):
-            side = 3
-        if side >= 0:
-            ti.atomic_add(self.fields.inflow_rate[side], ti.cast(amount, ti.f64))
+            y_side = 3
+        share = ti.cast(amount, ti.f64)
+        if x_side >= 0 and y_side >= 0:
+            share *= 0.5
+        if x_side >= 0:
+            ti.atomic_add(self.fields.inflow_rate[x_side], share)
+        if y_side >= 0:
+            ti.atomic_add(self.fields.inflow_rate[y_side], share)
 
     @ti.func
     def _times(self, c, factor: ti.template()):
@@ -588,9 +629,30 @@ class PlaneSolver:
     @ti.kernel
     def fill_ghosts(self):
         """Walls: the mirror image (normal discharge reversed, the bed mirrored once at the
-        start); periodic: the other side's particles."""
+        start); periodic: the other side's particles; open sides: their rule (corners
+        between two open sides: ``_fill_open_corner``)."""
         for axis in ti.static((0, 1)):
             self._fill_axis(axis)
+        for corner in ti.static(self.open_corners):
+            self._fill_open_corner(*corner)
+
+    @ti.func
+    def _fill_open_corner(self, x_end: ti.template(), y_end: ti.template()):
+        """The ``G x G`` ghosts beyond an x side and a y side that are both open: the mean of
+        the y side's rule on the x side's ghost (what ``_fill_axis`` left there) and the x
+        side's rule on the y side's ghost, so a scene symmetric under the exchange of x and y
+        keeps its corners so (one order alone does not: the two rules, each with its own far
+        field and values, do not commute). The second rule's events are not reported: it
+        imposes nothing on the interior."""
+        f, G = self.fields, self.G
+        half = self.real(0.5)
+        for mx, my in ti.ndrange(G, G):
+            i = -1 - mx if ti.static(x_end == 0) else self.nx + mx
+            j = -1 - my if ti.static(y_end == 0) else self.ny + my
+            h_g, q_g, t_g, _ = self._open_state(0, x_end, j)
+            f.h[i, j] = half * (f.h[i, j] + h_g)
+            f.hu[i, j] = half * (f.hu[i, j] + q_g)
+            f.hv[i, j] = half * (f.hv[i, j] + t_g)
 
     @ti.func
     def _fill_axis(self, axis: ti.template()):
@@ -634,9 +696,23 @@ class PlaneSolver:
 
     @ti.func
     def _open_ghost(self, axis: ti.template(), end: ti.template(), ghost, c):
-        """A ghost of an open side: the 1D rule on the edge particle's depth and normal
-        discharge (``open_ghost``; far field ``far_h``, ``far_q``), the edge's tangential
-        velocity times the ghost's depth; what the rule could not impose into ``bc_events``."""
+        """A ghost of an open side (``_open_state``); what the rule could not impose into
+        ``bc_events``."""
+        f = self.fields
+        normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
+        h_g, q_g, t_g, events = self._open_state(axis, end, c)
+        if events != 0:
+            ti.atomic_or(f.bc_events[ti.static(2 * axis + end)], events)
+        f.h[ghost] = h_g
+        normal[ghost] = q_g
+        tangent[ghost] = t_g
+
+    @ti.func
+    def _open_state(self, axis: ti.template(), end: ti.template(), c):
+        """``(h, normal discharge, tangential discharge, events)`` of the ghosts of line ``c``
+        beyond an open side: the 1D rule on the edge particle's depth and normal discharge
+        (``open_ghost``; far field ``far_h``, ``far_q``), the edge's tangential velocity
+        times the ghost's depth."""
         f = self.fields
         n = ti.static(self.nx if axis == 0 else self.ny)
         normal, tangent = ti.static((f.hu, f.hv) if axis == 0 else (f.hv, f.hu))
@@ -667,11 +743,7 @@ class PlaneSolver:
         h_g, q_g, events, _ = open_ghost(kind, ti.static(-1 if end == 0 else 1), h_e,
                                          normal[edge], q, h_b, far_h, far_q, g,
                                          self.real(self.scheme.shore_depth), zero)
-        if events != 0:
-            ti.atomic_or(f.bc_events[side], events)
-        f.h[ghost] = h_g
-        normal[ghost] = q_g
-        tangent[ghost] = h_g * self.scheme.velocity(h_e, tangent[edge])
+        return h_g, q_g, h_g * self.scheme.velocity(h_e, tangent[edge]), events
 
     @ti.func
     def _line_image(self, axis: ti.template(), c):

@@ -237,6 +237,23 @@ class RestBalance(PairScheme):
         return out
 
     @ti.func
+    def merge_sums(self, sums, other):
+        """The sums of two sets of pairs, ``sums`` and ``other`` (each from ``start_sums``):
+        the same in either order, to the bit (the plane adds its two diagonal directions so,
+        keeping mirror images mirror images)."""
+        out = sums
+        out.mass = sums.mass + other.mass
+        out.momentum = sums.momentum + other.momentum
+        if ti.static(not self.flat):
+            out.hZ = sums.hZ + other.hZ
+            out.Z = sums.Z + other.Z
+            out.X2 = sums.X2 + other.X2
+            out.Xm1 = sums.Xm1 + other.Xm1
+            out.Xm1_lo = ti.min(sums.Xm1_lo, other.Xm1_lo)
+            out.Xm1_hi = ti.max(sums.Xm1_hi, other.Xm1_hi)
+        return out
+
+    @ti.func
     def balance_rates(self, state, sums):
         """``(dh/dt, dhu/dt)`` from the pair sums. The source is the poster's, rearranged with
         ``Xbar A[X - 1] = A[X^2] / 2`` so the balance with the momentum flux at rest does not
