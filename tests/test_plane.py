@@ -927,6 +927,10 @@ def test_bad_tables_along_a_side_are_refused_by_name():
                         ({"discharge": 0.1, "discharge_along": [(0.5, 1.0), (0.1, 2.0)]},
                          "s increasing"),
                         ({"discharge": 0.1, "discharge_along": [1.0, 2.0]}, r"table \[\(s, factor"),
+                        ({"discharge": 0.1, "discharge_along": [("0", True), ("1", 2.0)]},
+                         r"table \[\(s, factor.*got an element"),
+                        ({"discharge": 0.1, "discharge_along": [(0.0, 1.0)] * 1_000_001},
+                         "at most 1000000 rows"),
                         ({"height": 0.4, "height_along": [(0.0, 1.0), (1.0, 0.0)]}, "> 0"),
                         ({"discharge": lambda s, t: s, "discharge_along": table}, "already a")):
         with pytest.raises(ValueError, match=rf"bc \(left\) .*{match}"):

@@ -28,10 +28,10 @@ from ..run.solver import Choices
 from ..runtime import backend, memory
 from ..scheme.base import depth_thresholds
 from ..sources.terms import SourceTerms, fields_for
-from ..boundaries.series import check_values
+from ..boundaries.series import MAX_TABLE_ROWS, check_values
 from ..stepping.integrators import STAGE_WEIGHTS, clip_weights, stage_times
-from ..validation import (finite_number, integer, magnitude_limit, plane_profile, shown,
-                          within_limit)
+from ..validation import (finite_number, integer, magnitude_limit, plane_profile, real_array,
+                          shown, within_limit)
 from .lattice import SIDES_2D, PlaneLattice
 from .obstacles import solid_mask
 from .solver import PLANE_POOL, PlaneSolver, cached_reals
@@ -195,13 +195,14 @@ def _along_tables_of(side, given) -> tuple:
         if _takes_s_and_t(given[key]):
             raise ValueError(f"bc ({side}) {name} cannot scale a {key} that is already a "
                              f"callable of (s, t)")
-        try:
-            table = np.array(given[name], dtype=np.float64)
-        except (TypeError, ValueError):
-            table = None
-        if table is None or table.ndim != 2 or table.shape[1] != 2 or len(table) < 1:
-            raise ValueError(f"bc ({side}) {name} must be a table [(s, factor), ...], got "
-                             f"{shown(given[name])}")
+        what = "a table [(s, factor), ...]"
+        rows = len(given[name]) if hasattr(given[name], "__len__") else 0
+        if rows > MAX_TABLE_ROWS:
+            raise ValueError(f"bc ({side}) {name}: a table may have at most {MAX_TABLE_ROWS} "
+                             f"rows, got {rows}")
+        table = real_array(f"bc ({side}) {name}", given[name], what)
+        if table.ndim != 2 or table.shape[1] != 2 or len(table) < 1:
+            raise ValueError(f"bc ({side}) {name} must be {what}, got {shown(given[name])}")
         if not np.isfinite(table).all() or (np.diff(table[:, 0]) <= 0).any():
             raise ValueError(f"bc ({side}) {name} must hold finite numbers with s increasing, "
                              f"got {shown(given[name])}")
