@@ -38,3 +38,59 @@ def refuse_build(monkeypatch):
     # on the class: undoing a patch of the instance leaves the method as an instance attribute,
     # which would hide every later patch of FieldPool.acquire (test_fuzz's)
     monkeypatch.setattr(pool.FieldPool, "acquire", refuse)
+
+
+def run_on_vulkan(script, out):
+    """Run ``script`` (Python source that writes its arrays to ``sys.argv[1]`` and exits 3
+    without a Vulkan device) in a fresh process from the repository; skip where it exits 3,
+    else its ``np.load(out)``."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import numpy as np
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.run([sys.executable, "-c", script, str(out)], capture_output=True,
+                          text=True, timeout=600, cwd=root,
+                          env={**os.environ, "PYTHONPATH": str(root)})
+    if proc.returncode == 3:
+        pytest.skip(f"no Vulkan device here ({proc.stdout.strip()})")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return np.load(out)
+
+
+THACKER_ON_VULKAN = """
+import sys, numpy as np, sphsw_ti
+from sphsw_ti.equations import exact
+sys.path.insert(0, "tests")
+try:
+    sphsw_ti.init("vulkan")
+except ValueError as exc:
+    print(exc); sys.exit(3)
+{setup}
+sim = sphsw_ti.Simulation2D(((0, 4), (0, 4)), arch="vulkan",
+                            topography=exact.thacker_paraboloid_topography,
+                            h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0], **where)
+sim.run(0.5)
+st = sim.state()
+np.savez(sys.argv[1], h=st["h"], hu=st["hu"], hv=st["hv"], steps=st["steps"],
+         residual=sim.mass_balance()["residual"])
+"""
+
+
+def check_thacker_on_vulkan(tmp_path, setup, where):
+    """Thacker's paraboloid to t = 0.5 on lavapipe (``setup``: code that defines ``where``,
+    the particles' arguments) against the CPU's run with ``where``: the same steps, the
+    state to 1e-13, the mass to round-off."""
+    from sphsw_ti.equations import exact
+    import numpy as np
+    vk = run_on_vulkan(THACKER_ON_VULKAN.format(setup=setup), tmp_path / "vk.npz")
+    sim = sphsw_ti.Simulation2D(((0, 4), (0, 4)), topography=exact.thacker_paraboloid_topography,
+                                h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0],
+                                **where).run(0.5)
+    st = sim.state()
+    assert int(vk["steps"]) == st["steps"]
+    for key in ("h", "hu", "hv"):
+        assert np.abs(vk[key] - st[key]).max() <= 1e-13
+    assert abs(float(vk["residual"])) <= 1e-14 * sim.initial_mass

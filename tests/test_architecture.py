@@ -99,7 +99,7 @@ def test_the_pool_keeps_a_bounded_number_of_free_lattices():
 
 
 def test_nothing_outside_the_solver_reads_its_internals():
-    own = re.compile(r"sphsw_ti/(run/(solver|simulation|ensemble)|plane/simulation)\.py$")
+    own = re.compile(r"sphsw_ti/(run/(solver|simulation|ensemble)|plane/(particle_)?simulation)\.py$")
     reach = re.compile(r"\.solver\.[A-Za-z_]|\bsim\._[a-z]|\._fields\b")
     offenders = []
     for path in sorted(list((ROOT / "sphsw_ti").rglob("*.py")) + list((ROOT / "demos").glob("*.py"))):

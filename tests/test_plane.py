@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
+from conftest import check_thacker_on_vulkan
 import sphsw_ti
 from sphsw_ti.plane import Simulation2D
 
@@ -335,49 +336,13 @@ def test_thackers_paraboloids_converge(which, fraction, low):
     assert np.all(orders >= np.array(low)), (errors, orders)
 
 
-VULKAN_RUN = """
-import sys, numpy as np, sphsw_ti
-from sphsw_ti.equations import exact
-try:
-    sphsw_ti.init("vulkan")
-except ValueError as exc:
-    print(exc); sys.exit(3)
-sim = sphsw_ti.Simulation2D(((0, 4), (0, 4)), (60, 60), arch="vulkan",
-                            topography=exact.thacker_paraboloid_topography,
-                            h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0])
-sim.run(0.5)
-st = sim.state()
-np.savez(sys.argv[1], h=st["h"], hu=st["hu"], hv=st["hv"], steps=st["steps"],
-         residual=sim.mass_balance()["residual"])
-"""
-
-
 @pytest.mark.heavy
 @pytest.mark.vulkan
 @pytest.mark.subprocess
 def test_the_plane_runs_on_vulkan_as_on_the_cpu(tmp_path):
     """Thacker's paraboloid on lavapipe: the CPU's steps, its state to round-off (measured
     1.5e-16 relative in L1), the mass to round-off."""
-    import subprocess
-    import sys
-    from pathlib import Path
-    from sphsw_ti.equations import exact
-    out = tmp_path / "vk.npz"
-    root = Path(__file__).resolve().parent.parent
-    proc = subprocess.run([sys.executable, "-c", VULKAN_RUN, str(out)], capture_output=True,
-                          text=True, timeout=600, cwd=root,
-                          env={**__import__("os").environ, "PYTHONPATH": str(root)})
-    if proc.returncode == 3:
-        pytest.skip(f"no Vulkan device here ({proc.stdout.strip()})")
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    vk = np.load(out)
-    sim = Simulation2D(((0, 4), (0, 4)), (60, 60), topography=exact.thacker_paraboloid_topography,
-                       h0=lambda x, y: exact.thacker_paraboloid(x, y, 0.0)[0]).run(0.5)
-    st = sim.state()
-    assert int(vk["steps"]) == st["steps"]
-    for key in ("h", "hu", "hv"):
-        assert np.abs(vk[key] - st[key]).max() <= 1e-13
-    assert abs(float(vk["residual"])) <= 1e-14 * sim.initial_mass
+    check_thacker_on_vulkan(tmp_path, 'where = {"n": (60, 60)}', {"n": (60, 60)})
 
 
 def test_the_plane_picture_shows_water_where_it_is_wet(tmp_path):

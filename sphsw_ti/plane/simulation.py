@@ -9,7 +9,8 @@ Side values: constants, in time (tables, CSV files, callables of ``t``) and alon
 side's rule could not impose is warned about once (``bc_events``, as in 1D).
 Integrators: Euler, SSP-RK2/3 and MUSCL–Hancock (``integrator="hancock"``: one stage from
 members predicted to ``t + dt/2``, ``PlaneSolver._predicted_members``; not with sources yet).
-Not yet: the moving and auto balances, irregular particles.
+Particles anywhere (``positions=``, ``resolution=``): ``plane.particle_simulation``.
+Not yet: the moving and auto balances.
 """
 from __future__ import annotations
 
@@ -298,7 +299,18 @@ class Simulation2D:
     ``balance`` and ``integrator`` ``"auto"`` are the rest balance and SSP-RK2 here,
     ``integrator="hancock"`` MUSCL–Hancock at order 2);
     ``diagonal``: the diagonal pairs' share of the gradient (``pair_directions``; 0: the
-    axis pairs only)."""
+    axis pairs only).
+
+    ``positions=`` (an ``(N, 2)`` array) or ``resolution=`` (a density of ``(x, y)``, ``n``
+    particles placed by it) run the scene on particles anywhere instead
+    (``plane.particle_simulation.ParticleSimulation2D``, whose arrays are ``(N,)``)."""
+
+    particle_class = None    # ParticleSimulation2D: plane.particle_simulation sets it
+
+    def __new__(cls, *args, positions=None, resolution=None, **kwargs):
+        if cls is Simulation2D and (positions is not None or resolution is not None):
+            return super().__new__(Simulation2D.particle_class)
+        return super().__new__(cls)
 
     def __init__(self, domain=((0.0, 1.0), (0.0, 1.0)), n=(64, 64), *, topography=0.0, h0=1.0,
                  hu0=0.0, hv0=0.0, bc="wall", mask=None, friction=None, rain=None,
@@ -340,6 +352,7 @@ class Simulation2D:
         self.sources = Sources.parse((X, Y), options.g, friction=friction, rain=rain,
                                      infiltration=infiltration, limit=limit)
         self.shape, self.dx, self.dy = lattice.shape, *lattice.spacing
+        self._cell = self.dx * self.dy       # what a depth sum is multiplied by: a volume
         self.z_datum = float(Z.min())          # X = h / H needs H = h + Z >= 0: Z shifted
         self._initial = (Z, h, np.where(h > 0, hu, 0.0), np.where(h > 0, hv, 0.0))
         self._far_is_edge = isinstance(far_field, str) and far_field == "edge"
@@ -534,7 +547,6 @@ class Simulation2D:
         fld.h.from_numpy(self._padded(h))
         fld.hu.from_numpy(self._padded(hu, (-1.0, 1.0)))
         fld.hv.from_numpy(self._padded(hv, (1.0, -1.0)))
-        fld.clipped[None] = 0.0
         far_h, far_q = np.zeros(fld.far_h.shape), np.zeros(fld.far_q.shape)
         h, hu, hv = self._far
         for s, (edge_h, edge_q) in enumerate(((h[0], hu[0]), (h[-1], hu[-1]),
@@ -542,6 +554,14 @@ class Simulation2D:
             far_h[s, :edge_h.size], far_q[s, :edge_q.size] = edge_h, edge_q
         fld.far_h.from_numpy(far_h.astype(self._np_real))
         fld.far_q.from_numpy(far_q.astype(self._np_real))
+        self._restart()
+
+    def _restart(self):
+        """What ``reset`` clears once the state is written: the clipped and booked volumes,
+        the boundary events, the sources' volumes, time and steps; the initial mass is the
+        state's."""
+        fld = self._fields
+        fld.clipped[None] = 0.0
         for name in ("inflow_rate", "inflow_step", "inflow_total"):
             getattr(fld, name).from_numpy(np.zeros(4))
         fld.bc_events.from_numpy(np.zeros(4, dtype=np.int32))
@@ -596,7 +616,7 @@ class Simulation2D:
 
     def mass(self) -> float:
         """``sum_ij h_ij dx dy`` (``math.fsum``: exactly rounded)."""
-        return math.fsum(self._interior(self._fields.h).ravel()) * self.dx * self.dy
+        return math.fsum(self._interior(self._fields.h).ravel()) * self._cell
 
     def mass_balance(self) -> dict:
         """``initial``, ``now``, the net ``inflow_<side>`` through each open side, ``clipped``
@@ -604,7 +624,7 @@ class Simulation2D:
         ``infiltration`` (``source_volumes``) and the ``residual`` ``now - initial - inflows -
         clipped - added - rain + infiltration``."""
         now = self.mass()
-        cell = self.dx * self.dy
+        cell = self._cell
         clipped = float(self._fields.clipped[None]) * cell
         inflow = {f"inflow_{side}": float(v) * cell
                   for side, v in zip(SIDES_2D, self._fields.inflow_total.to_numpy())}
@@ -619,7 +639,7 @@ class Simulation2D:
         """``rain`` and ``infiltration``: the volumes rained and infiltrated since ``reset``,
         summed in the kernel stage by stage as in 1D (0 without them)."""
         rain, infiltration = (0.0, 0.0) if self._source_fields is None else \
-            self._source_fields.volumes(self.dx * self.dy)
+            self._source_fields.volumes(self._cell)
         return {"rain": rain, "infiltration": infiltration}
 
     def _side_values(self, t):

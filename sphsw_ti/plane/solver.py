@@ -102,7 +102,92 @@ PLANE_POOL = FieldPool(make=PlaneFields)     # free plane trees, with their solv
 
 
 @ti.data_oriented
-class PlaneSolver:
+class PlaneUpdate:
+    """What the plane's solvers share after the rates: a stage's update of one particle
+    (``updated``), the booking of the water through open sides (``book``, ``commit``,
+    ``discard``) and the sources' stage sums. Needs ``self.fields`` (with ``clipped``,
+    ``thin_depth``, ``film_speed`` and the per-side ``inflow_*``), ``self.real``,
+    ``self.has_sources`` and ``self.sources``."""
+
+    @ti.func
+    def updated(self, m, rains, dt, a, clip_weight, state, rate, start):
+        """Particle ``m``'s ``(h, hu, hv)`` after a stage: ``u = u0 + (1 - a)(u + dt L(u) -
+        u0)`` (``a = 0``: ``u + dt L(u)``); a negative depth is clipped to 0 with its
+        discharges and booked in ``clipped`` times ``clip_weight``, the stage's share of the
+        step's end state (``integrators.clip_weights``; a volume: times ``weight`` on
+        particles anywhere). The sources act on the forward-Euler
+        values before the blend, as in 1D (``SourceTerms.apply_plane``, where ``rains``). A
+        thin layer (``h <= thin_depth``) faster than ``film_speed`` has its discharge vector
+        shortened to that speed (its direction kept, its depth untouched: docs/plane.md §1)."""
+        f = self.fields
+        step = self.real(dt)
+        keep = self.real(1.0 - a)
+        h = state[0] + step * rate[0]
+        hu = state[1] + step * rate[1]
+        hv = state[2] + step * rate[2]
+        if ti.static(self.has_sources):    # rain, infiltration, implicit friction
+            if rains:
+                h, hu, hv = self.sources.apply_plane(m, step, h, hu, hv)
+        if a != 0.0:
+            h = start[0] + keep * (h - start[0])
+            hu = start[1] + keep * (hu - start[1])
+            hv = start[2] + keep * (hv - start[2])
+        if h <= 0.0:
+            if h < 0.0:
+                volume = ti.cast(h, ti.f64)
+                if ti.static(f.irregular):      # particles anywhere: a depth times omega_m
+                    volume *= ti.cast(f.weight[m], ti.f64)
+                ti.atomic_add(f.clipped[None], -clip_weight * volume)
+            h, hu, hv = self.real(0.0), self.real(0.0), self.real(0.0)
+        elif h <= f.thin_depth[None]:       # a thin layer: no faster than ``film_speed``
+            q2 = hu * hu + hv * hv
+            cap = self.real(f.film_speed[None]) * h
+            if q2 > cap * cap:
+                shrink = cap / ti.sqrt(q2)
+                hu, hv = hu * shrink, hv * shrink
+        return h, hu, hv
+
+    @ti.kernel
+    def discard(self):
+        """A rejected attempt's booked crossings cleared (its rates are recomputed)."""
+        for s in range(4):
+            self.fields.inflow_rate[s] = 0.0
+
+    @ti.kernel
+    def book(self, dt: ti.f64, a: ti.f64):
+        """After a stage: the step's booked inflow per side ``B = (1 - a)(B + dt R)`` (the
+        stage's blend, so ``sum h`` moves by ``B``), and the rates cleared for the next."""
+        f = self.fields
+        for s in range(4):
+            f.inflow_step[s] = (1.0 - a) * (f.inflow_step[s] + dt * f.inflow_rate[s])
+            f.inflow_rate[s] = 0.0
+
+    @ti.kernel
+    def commit(self):
+        """An accepted step: its booked inflow into the sides' totals."""
+        f = self.fields
+        for s in range(4):
+            f.inflow_total[s] += f.inflow_step[s]
+            f.inflow_step[s] = 0.0
+
+    @ti.kernel
+    def begin_sources(self, s: ti.template()):
+        """Before stage ``s``: the sources' stage sums cleared (and the rain table's rows over
+        the step, ``SourceTerms.begin_stage``)."""
+        self.sources.begin_stage(s)
+
+    @ti.kernel
+    def end_sources(self, s: ti.template()):
+        """After stage ``s``: its rained and infiltrated volumes blended as the state is."""
+        self.sources.end_stage(s)
+
+    @ti.kernel
+    def commit_sources(self):
+        self.sources.commit()
+
+
+@ti.data_oriented
+class PlaneSolver(PlaneUpdate):
     """The kernels of one scene: ``fill_ghosts``, ``rates``, ``stage(dt, a)`` (``u = u0 + (1 - a)
     (u + dt L(u) - u0)``), ``save`` (``u0 = u``), ``book`` and ``commit`` (the water through
     open sides) and ``speed`` (the step bound's ``lambda``). ``specs``: the sides' 1D
@@ -787,29 +872,6 @@ class PlaneSolver:
         return low
 
     @ti.kernel
-    def discard(self):
-        """A rejected attempt's booked crossings cleared (its rates are recomputed)."""
-        for s in range(4):
-            self.fields.inflow_rate[s] = 0.0
-
-    @ti.kernel
-    def book(self, dt: ti.f64, a: ti.f64):
-        """After a stage: the step's booked inflow per side ``B = (1 - a)(B + dt R)`` (the
-        stage's blend, so ``sum h`` moves by ``B``), and the rates cleared for the next."""
-        f = self.fields
-        for s in range(4):
-            f.inflow_step[s] = (1.0 - a) * (f.inflow_step[s] + dt * f.inflow_rate[s])
-            f.inflow_rate[s] = 0.0
-
-    @ti.kernel
-    def commit(self):
-        """An accepted step: its booked inflow into the sides' totals."""
-        f = self.fields
-        for s in range(4):
-            f.inflow_total[s] += f.inflow_step[s]
-            f.inflow_step[s] = 0.0
-
-    @ti.kernel
     def save(self):
         f = self.fields
         for i, j in ti.ndrange(self.nx, self.ny):
@@ -817,55 +879,16 @@ class PlaneSolver:
 
     @ti.kernel
     def stage(self, dt: ti.f64, a: ti.f64, clip_weight: ti.f64):
-        """``u = u0 + (1 - a)(u + dt L(u) - u0)`` (``a = 0``: ``u + dt L(u)``); a negative depth
-        is clipped to 0 with its discharges and booked in ``clipped`` times ``clip_weight``, the
-        stage's share of the step's end state (``integrators.clip_weights``). The sources act
-        on the forward-Euler values before the blend, as in 1D (``SourceTerms.apply_plane``).
-        A thin layer (``h <= thin_depth``) faster than ``film_speed`` has its discharge vector
-        shortened to that speed (its direction kept, its depth untouched: docs/plane.md §1)."""
+        """``u = u0 + (1 - a)(u + dt L(u) - u0)`` at every particle (``PlaneUpdate.updated``)."""
         f = self.fields
-        step = self.real(dt)
-        keep = self.real(1.0 - a)
         for i, j in ti.ndrange(self.nx, self.ny):
-            h = f.h[i, j] + step * f.rh[i, j]
-            hu = f.hu[i, j] + step * f.rhu[i, j]
-            hv = f.hv[i, j] + step * f.rhv[i, j]
-            if ti.static(self.has_sources):    # rain, infiltration, implicit friction
-                rains = True
-                if ti.static(self.obstacles):  # none on obstacles: it is not in the domain
-                    rains = f.solid[i, j] == 0
-                if rains:
-                    h, hu, hv = self.sources.apply_plane(i * self.ny + j, step, h, hu, hv)
-            if a != 0.0:
-                h = f.h0[i, j] + keep * (h - f.h0[i, j])
-                hu = f.hu0[i, j] + keep * (hu - f.hu0[i, j])
-                hv = f.hv0[i, j] + keep * (hv - f.hv0[i, j])
-            if h <= 0.0:
-                if h < 0.0:
-                    ti.atomic_add(f.clipped[None], -clip_weight * ti.cast(h, ti.f64))
-                h, hu, hv = self.real(0.0), self.real(0.0), self.real(0.0)
-            elif h <= f.thin_depth[None]:       # a thin layer: no faster than ``film_speed``
-                q2 = hu * hu + hv * hv
-                cap = self.real(f.film_speed[None]) * h
-                if q2 > cap * cap:
-                    shrink = cap / ti.sqrt(q2)
-                    hu, hv = hu * shrink, hv * shrink
-            f.h[i, j], f.hu[i, j], f.hv[i, j] = h, hu, hv
-
-    @ti.kernel
-    def begin_sources(self, s: ti.template()):
-        """Before stage ``s``: the sources' stage sums cleared (and the rain table's rows over
-        the step, ``SourceTerms.begin_stage``)."""
-        self.sources.begin_stage(s)
-
-    @ti.kernel
-    def end_sources(self, s: ti.template()):
-        """After stage ``s``: its rained and infiltrated volumes blended as the state is."""
-        self.sources.end_stage(s)
-
-    @ti.kernel
-    def commit_sources(self):
-        self.sources.commit()
+            rains = True
+            if ti.static(self.obstacles):  # no sources on obstacles: they are not in the domain
+                rains = f.solid[i, j] == 0
+            f.h[i, j], f.hu[i, j], f.hv[i, j] = self.updated(
+                i * self.ny + j, rains, dt, a, clip_weight,
+                (f.h[i, j], f.hu[i, j], f.hv[i, j]), (f.rh[i, j], f.rhu[i, j], f.rhv[i, j]),
+                (f.h0[i, j], f.hu0[i, j], f.hv0[i, j]))
 
     @ti.kernel
     def speed(self) -> ti.f64:

@@ -178,10 +178,15 @@ class PlaneGauges:
         pts = real_array("gauges points", points, "a list of points [x, y]")
         if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] == 0:
             raise ValueError(f"gauges points must be a non-empty list of [x, y], got {shown(points)}")
-        xs, ys = sim.x[:, 0], sim.y[0, :]
-        self.index = (np.abs(xs[None, :] - pts[:, :1]).argmin(axis=1),
-                      np.abs(ys[None, :] - pts[:, 1:]).argmin(axis=1))
-        self.x, self.y = xs[self.index[0]], ys[self.index[1]]
+        if np.ndim(sim.x) == 1:          # particles anywhere: the nearest particle
+            far = (sim.x[None, :] - pts[:, :1]) ** 2 + (sim.y[None, :] - pts[:, 1:]) ** 2
+            self.index = (far.argmin(axis=1),)
+            self.x, self.y = sim.x[self.index[0]], sim.y[self.index[0]]
+        else:
+            xs, ys = sim.x[:, 0], sim.y[0, :]
+            self.index = (np.abs(xs[None, :] - pts[:, :1]).argmin(axis=1),
+                          np.abs(ys[None, :] - pts[:, 1:]).argmin(axis=1))
+            self.x, self.y = xs[self.index[0]], ys[self.index[1]]
         self.rows = []
 
     def record(self, sim):

@@ -237,6 +237,22 @@ class RestBalance(PairScheme):
         return out
 
     @ti.func
+    def add_pair(self, sums, c, pair):
+        """``sums`` plus ``c`` times one pair's values and the range of ``X_ij - 1`` widened
+        by it: the plane's particles anywhere weight each pair on its own (``c = s beta e``)."""
+        out = sums
+        out.mass = sums.mass + c * pair.mass
+        out.momentum = sums.momentum + c * pair.momentum
+        if ti.static(not self.flat):
+            out.hZ = sums.hZ + c * pair.hZ
+            out.Z = sums.Z + c * pair.Z
+            out.X2 = sums.X2 + c * pair.X2
+            out.Xm1 = sums.Xm1 + c * pair.Xm1
+            out.Xm1_lo = ti.min(sums.Xm1_lo, pair.Xm1)
+            out.Xm1_hi = ti.max(sums.Xm1_hi, pair.Xm1)
+        return out
+
+    @ti.func
     def merge_sums(self, sums, other):
         """The sums of two sets of pairs, ``sums`` and ``other`` (each from ``start_sums``):
         the same in either order, to the bit (the plane adds its two diagonal directions so,
