@@ -211,6 +211,7 @@ def test_resolution_places_particles_by_density():
     (dict(positions="abc"), r"\(N, 2\)"),
     (dict(resolution=2.0), "callable"),
     (dict(resolution=lambda x, y: -1.0 + 0 * x), "positive"),
+    (dict(resolution=lambda x, y: 1.0 + 0 * x, n=(300, 300)), "at most 50000"),
     (dict(positions=[[0.5, 0.5]], positions_bc="transmissive"), "walls and periodic"),
     (dict(positions=[[0.5, 0.5]], integrator="hancock"), "hancock"),
     (dict(positions=[[0.5, 0.5]], mask=lambda x, y: x > 0.5), "mask"),

@@ -23,6 +23,7 @@ import taichi as ti
 
 from ..runtime.fields import size_for
 from ..runtime.pool import FieldPool
+from ..scheme.rest import RestBalance
 from .solver import PlaneUpdate
 
 # order 2 reconstructs no pair of a particle whose neighbourhood's depths differ by more than
@@ -138,7 +139,6 @@ class ParticleSolver(PlaneUpdate):
     whose images the pairs hold (``fill_ghosts`` has nothing to fill)."""
 
     def __init__(self, fields, choices, bound_factor, sources=None):
-        from ..scheme.rest import RestBalance
         self.fields = fields
         self.scheme = RestBalance(choices, fields)
         self.real = fields.real
@@ -238,7 +238,6 @@ class ParticleSolver(PlaneUpdate):
                     r = f.pair_r[p]
                     other = b
                     vec = e * f.pair_beta[p]          # n_ij from i to its neighbour
-                    u_o, v_o = ti.cast(0.0, self.real), ti.cast(0.0, self.real)
                     hu_o, hv_o = self._image_velocity(p, b)
                     if f.member_sign[k] < 0:          # i = b: its neighbour is a's image
                         other = a

@@ -37,7 +37,9 @@ from ..discretization.kernels import KERNELS, SmoothingKernel
 from ..discretization.particles import place_by_resolution as place_on_line
 from ..validation import integer, shown
 
-MAX_PARTICLES_2D = 4_000_000
+# the pairs' sparse LU fills superlinearly (74.7 s at 22 500 particles on this machine): a
+# larger set would run for hours or out of memory before its first step
+MAX_PARTICLES_2D = 50_000
 REFINEMENTS = 8            # the pair vectors' correction: solves at most
 CLOSURE_TOL = 1e-11        # ... until each condition is below this share of sum_j |n_ij|
 
@@ -142,8 +144,7 @@ def _images(points, domain, periodic, reach):
             src.append(both)
             refl.append(np.tile([rx, ry], (both.size, 1)))
     # the identity first (the product's first term), so image k < n is particle k
-    return np.concatenate(pos), np.concatenate(src), np.concatenate(refl).astype(np.int8), \
-        np.concatenate([np.full(s.size, k) for k, s in enumerate(src)])
+    return np.concatenate(pos), np.concatenate(src), np.concatenate(refl).astype(np.int8)
 
 
 def _close_pairs(points, targets, radius):
@@ -203,7 +204,6 @@ class PlanePairs:
     n: np.ndarray
     reflect: np.ndarray
     omega: np.ndarray
-    spacing: np.ndarray            # d_i = sqrt(w_i), the Shepard spacing
     solves: int
     residual: float
 
@@ -213,14 +213,14 @@ class PlanePairs:
         n = points.shape[0]
         area = (domain[0][1] - domain[0][0]) * (domain[1][1] - domain[1][0])
         mean = math.sqrt(area / n)
-        first, _, _, _ = _images(points, domain, periodic, 2.0 * kappa * mean)
+        first, _, _ = _images(points, domain, periodic, 2.0 * kappa * mean)
         w = shepard_volumes(points, first, profile, kappa, mean)
         d = np.sqrt(w)
         reach = kappa * float(d.max())
         if any(wrap and hi - lo <= 2.0 * reach for (lo, hi), wrap in zip(domain, periodic)):
             raise ValueError(f"a periodic axis must be longer than twice the kernel's reach "
                              f"({2 * reach:.3g}): more particles, or a smaller kappa")
-        images, source, reflect, _ = _images(points, domain, periodic, reach)
+        images, source, reflect = _images(points, domain, periodic, reach)
         i, t = _close_pairs(points, images, reach)
         m = source[t]
         vec = images[t] - points[i]
@@ -258,7 +258,7 @@ class PlanePairs:
         total = math.fsum(omega)          # the volumes fill the box: sum omega = its area
         vectors, omega = vectors * (area / total), omega * (area / total)
         return cls(i.astype(np.int32), m.astype(np.int32), vec, vectors, refl.astype(np.int8),
-                   omega, d, solves, residual)
+                   omega, solves, residual)
 
     @property
     def count(self) -> int:
@@ -356,4 +356,7 @@ def particle_set(domain, n, positions, resolution):
     except (TypeError, ValueError):
         raise ValueError(f"n must be a pair (nx, ny), got {shown(n)}") from None
     nx, ny = integer("n[0]", nx, low=2, high=4000), integer("n[1]", ny, low=2, high=4000)
+    if nx * ny > MAX_PARTICLES_2D:     # before the placement allocates them
+        raise ValueError(f"n = ({nx}, {ny}) places {nx * ny} particles; at most "
+                         f"{MAX_PARTICLES_2D} on particles anywhere (the lattice takes more)")
     return check_positions(place_by_resolution(resolution, domain, (nx, ny)), domain)
