@@ -1,6 +1,6 @@
 """Particles anywhere in the plane (issue 24): the figures of docs/plane.md's section.
 
-    python experiments/plane_particles.py [sections: 1 2 3 4; default all]
+    python experiments/plane_particles.py [sections: 1 2 3 4 5; default all]
 
 1. The pairs' build (neighbours, Shepard volumes, the corrected vectors' sparse LU) against
    the number of particles, jittered 0.4 spacings, and the volumes' spread.
@@ -10,6 +10,10 @@
    positions, on particles jittered 0.3 and 0.45, and the lattice solver, n = 25, 50, 100.
 4. Thacker's radial paraboloid at T/4 (exact, SWASHES): L1(h) on jittered particles and on
    the lattice, n = 25, 50, 100, with the observed orders.
+5. Obstacles as walls: a dam break along a channel whose banks are a mask, at 0, 30 and 45
+   degrees to the axes, on particles jittered 0.3 spacings, against a fine 1D solution
+   along the channel: L1(h) over the channel's fluid particles within 0.35 of the dam, and
+   the same channel between box walls (no mask) at 0 degrees.
 """
 import math
 import sys
@@ -97,8 +101,45 @@ def thacker():
         prev = row
 
 
+def channel():
+    print("5. dam break along a masked channel at t = 0.1, L1(h) within 0.35 of the dam: n, "
+          "0 / 30 / 45 degrees (mask), 0 degrees between box walls; build seconds")
+    ref = sw.Simulation(domain=(-1.0, 1.0), n=4000, h0=lambda x: np.where(x < 0.0, 1.0, 0.2))
+    ref.run(0.1)
+    xr, hr = ref.state()["x"], ref.state()["h"]
+    half = 0.12
+    for n in (50, 100):
+        row, build = [], []
+        for degrees in (0.0, 30.0, 45.0):
+            c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+            along = lambda x, y: c * (x - 0.5) + s * (y - 0.5)         # noqa: E731
+            across = lambda x, y: -s * (x - 0.5) + c * (y - 0.5)       # noqa: E731
+            t0 = time.perf_counter()
+            sim = sw.Simulation2D(positions=jittered(n, n, 0.3, n),
+                                  mask=lambda x, y: np.abs(across(x, y)) >= half,
+                                  h0=lambda x, y: np.where(along(x, y) < 0.0, 1.0, 0.2))
+            build.append(time.perf_counter() - t0)
+            sim.run(0.1)
+            st = sim.state()
+            s_at = along(st["x"], st["y"])
+            near = ~sim.solid & (np.abs(s_at) < 0.35)
+            err = np.abs(st["h"] - np.interp(s_at, xr, hr))[near]
+            row.append(np.sum(err * sim.volumes[near]) / np.sum(sim.volumes[near]))
+        domain = ((0.0, 1.0), (0.5 - half, 0.5 + half))
+        m = int(round(2 * half * n))
+        sim = sw.Simulation2D(domain=domain, positions=jittered(n, m, 0.3, n, domain),
+                              h0=lambda x, y: np.where(x < 0.5, 1.0, 0.2)).run(0.1)
+        st = sim.state()
+        near = np.abs(st["x"] - 0.5) < 0.35
+        err = np.abs(st["h"] - np.interp(st["x"] - 0.5, xr, hr))[near]
+        row.append(np.sum(err * sim.volumes[near]) / np.sum(sim.volumes[near]))
+        print(f"   {n:4d} " + " ".join(f"{e:.3e}" for e in row) + "   build "
+              + " ".join(f"{b:.1f}" for b in build))
+
+
 if __name__ == "__main__":
-    chosen = sys.argv[1:] or ["1", "2", "3", "4"]
-    for key, section in (("1", build_times), ("2", throughput), ("3", dam_break), ("4", thacker)):
+    chosen = sys.argv[1:] or ["1", "2", "3", "4", "5"]
+    for key, section in (("1", build_times), ("2", throughput), ("3", dam_break), ("4", thacker),
+                         ("5", channel)):
         if key in chosen:
             section()

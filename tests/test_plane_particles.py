@@ -175,8 +175,27 @@ def random_scene(seed):
     sources = {}
     if rng.uniform() < 0.5:
         sources = dict(rain=float(rng.uniform(0.0, 0.1)), friction={"manning": 0.03})
+    if rng.uniform() < 0.5:
+        sources["mask"] = random_obstacles(rng)
     return dict(positions=points, topography=bed, h0=h, hu0=rng.normal(0, 0.2, count),
                 hv0=rng.normal(0, 0.2, count), bc=bc, **options, **sources)
+
+
+def random_obstacles(rng):
+    """A random mask: a few discs and a thin wall of random angle with a breach."""
+    centres, radii = rng.uniform(0.1, 0.9, (3, 2)), rng.uniform(0.03, 0.1, 3)
+    angle, offset = rng.uniform(0.0, np.pi), rng.uniform(-0.2, 0.2)
+    width, gap = rng.uniform(0.01, 0.05), rng.uniform(-0.3, 0.3)
+
+    def mask(x, y):
+        out = np.zeros(np.shape(x), dtype=bool)
+        for (cx, cy), r in zip(centres, radii):
+            out |= (x - cx) ** 2 + (y - cy) ** 2 < r * r
+        across = np.cos(angle) * (x - 0.5) + np.sin(angle) * (y - 0.5) - offset
+        along = -np.sin(angle) * (x - 0.5) + np.cos(angle) * (y - 0.5)
+        return out | ((np.abs(across) < width) & (np.abs(along - gap) > 0.08))
+
+    return mask
 
 
 @pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.heavy)
@@ -214,7 +233,8 @@ def test_resolution_places_particles_by_density():
     (dict(resolution=lambda x, y: 1.0 + 0 * x, n=(300, 300)), "at most 50000"),
     (dict(positions=[[0.5, 0.5]], positions_bc="transmissive"), "walls and periodic"),
     (dict(positions=[[0.5, 0.5]], integrator="hancock"), "hancock"),
-    (dict(positions=[[0.5, 0.5]], mask=lambda x, y: x > 0.5), "mask"),
+    (dict(positions=[[0.5, 0.5], [0.2, 0.2]], mask=lambda x, y: x > 0.0), "every particle"),
+    (dict(positions=[[0.5, 0.5], [0.2, 0.2]], mask=[1, 2]), "booleans"),
 ])
 def test_bad_inputs_named(kwargs, message):
     kwargs = dict(kwargs)
@@ -222,6 +242,124 @@ def test_bad_inputs_named(kwargs, message):
         kwargs["bc"] = kwargs.pop("positions_bc")
     with pytest.raises(ValueError, match=message):
         sw.Simulation2D(**kwargs)
+
+
+@pytest.mark.parametrize("order, seed", [(1, 5), (2, 6)])
+def test_lake_at_rest_around_obstacles(order, seed):
+    """A lake over a random rough bed with islands, around random obstacles (discs and a
+    thin oblique wall with a breach, ``random_obstacles``) on jittered particles: still to
+    round-off after 1000 steps, no water in the obstacles, mass to round-off."""
+    bed, H0 = rough_bed(seed), 0.5
+    sim = sw.Simulation2D(positions=jittered(22, 22, 0.4, seed), topography=bed,
+                          h0=lambda x, y: np.maximum(H0 - bed(x, y), 0.0), order=order,
+                          mask=random_obstacles(np.random.default_rng(seed)))
+    assert sim.solid.sum() >= 10 and np.count_nonzero(sim.pairs.wall) >= 100
+    m0 = sim.mass()
+    sim.run(1e9, max_steps=1000)
+    st = sim.state()
+    wet = st["h"] > 0.0
+    assert not np.any(wet & sim.solid)
+    assert np.abs(st["h"][wet] + st["Z"][wet] - H0).max() <= 1e-13 * H0
+    assert max(np.abs(st["hu"]).max(), np.abs(st["hv"]).max()) <= 1e-13 * H0
+    assert abs(sim.mass() - m0) <= 1e-14 * m0
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_thin_wall_holds_two_levels(seed):
+    """A wall one spacing thick between a deep and a shallow basin on particles jittered by
+    0.45 spacings (the wall's particles leave gaps; the pairs through it sample the mask): no
+    water crosses, the deep basin stays still, the dam break beyond it conserves mass."""
+    points = jittered(24, 24, 0.45, seed)
+    sim = sw.Simulation2D(positions=points, h0=lambda x, y: np.where(x < 0.5, 1.0, 0.3),
+                          hu0=lambda x, y: np.where(x > 0.6, 0.2, 0.0),
+                          mask=lambda x, y: np.abs(x - 0.5) < 0.5 / 24)
+    left = (points[:, 0] < 0.5) & ~sim.solid
+    start = sim.state()
+    sim.run(0.5)
+    st = sim.state()
+    assert np.abs(st["h"][left] - start["h"][left]).max() <= 1e-14
+    assert max(np.abs(st["hu"][left]).max(), np.abs(st["hv"][left]).max()) <= 1e-14
+    assert abs(sim.mass_balance()["residual"]) <= 1e-13 * sim.mass()
+
+
+@pytest.mark.parametrize("amp", [0.0, 0.4])
+def test_flow_along_obstacle_walls_stays_uniform(amp):
+    """A uniform flow along a channel whose banks are obstacles (particles on a lattice or
+    jittered by 0.4 spacings, periodic along it): uniform to round-off. The wall's normal
+    (from the mask) takes the pressure alone from a flow along it, and each particle's wall
+    vectors sum along that normal (before that correction: 4.6 % off in ``hu`` at jitter 0.3,
+    t = 1)."""
+    points = jittered(30, 20, amp, 2)
+    banks = lambda x, y: (y < 0.2) | (y > 0.8)      # noqa: E731
+    sim = sw.Simulation2D(positions=points, h0=1.0, hu0=0.5, mask=banks,
+                          bc={"left": "periodic", "right": "periodic"})
+    sim.run(0.5)
+    st, fluid = sim.state(), ~sim.solid
+    tol = 1e-13 if amp == 0.0 else 1e-10   # the conditions hold to 1e-11 of sum |n|
+    assert np.abs(st["h"][fluid] - 1.0).max() <= tol
+    assert np.abs(st["hu"][fluid] - 0.5).max() <= tol and np.abs(st["hv"]).max() <= tol
+
+
+def test_mask_forms_agree(tmp_path):
+    """A function, an image and an array at the particles: the same solid particles and the
+    wall pairs within 5 % (the image: its pixels) and 15 % (the array, known at the particles
+    only, is the nearest particle's between them: 8 % more here), and a dam break around them
+    conserves mass with dry obstacles."""
+    from matplotlib import image
+    points = jittered(20, 20, 0.3, 4)
+    disc = lambda x, y: (x - 0.55) ** 2 + (y - 0.45) ** 2 < 0.2 ** 2       # noqa: E731
+    Y, X = np.meshgrid((np.arange(400)[::-1] + 0.5) / 400, (np.arange(400) + 0.5) / 400,
+                       indexing="ij")
+    path = tmp_path / "disc.png"
+    image.imsave(path, np.where(disc(X, Y), 0.0, 1.0), cmap="gray", vmin=0.0, vmax=1.0)
+    runs = {}
+    for name, mask in (("function", disc), ("image", str(path)),
+                       ("array", disc(points[:, 0], points[:, 1]))):
+        sim = sw.Simulation2D(positions=points, h0=lambda x, y: np.where(x < 0.25, 1.0, 0.1),
+                              mask=mask)
+        runs[name] = sim
+    for name, within in (("image", 0.05), ("array", 0.15)):   # the array's: Voronoi cells
+        assert np.array_equal(runs[name].solid, runs["function"].solid)
+        same = np.mean(runs[name].pairs.wall != 0) / np.mean(runs["function"].pairs.wall != 0)
+        assert abs(same - 1.0) <= within
+    sim = runs["function"]
+    sim.run(0.3)
+    assert np.all(sim.state()["h"][sim.solid] == 0.0)
+    assert abs(sim.mass_balance()["residual"]) <= 1e-13 * sim.mass()
+
+
+@pytest.mark.heavy
+def test_dam_break_along_an_oblique_masked_channel():
+    """A dam break along a channel whose banks are a mask at 30 degrees to the axes, on
+    particles jittered 0.3 spacings: L1(h) against a fine 1D run within 10 % of the same
+    channel along x between box walls (mirror images). Measured at n = 50: 3.4e-2 against
+    2.4e-2 (1.45x) while the wall pairs' neighbour in the vectors' linear moment was the
+    solid particle, not the fluid particle's mirror; 1.04x since."""
+    ref = sw.Simulation(domain=(-1.0, 1.0), n=2000, h0=lambda x: np.where(x < 0.0, 1.0, 0.2))
+    ref.run(0.1)
+    xr, hr = ref.state()["x"], ref.state()["h"]
+    n, half = 40, 0.15
+    c, s = math.cos(math.radians(30.0)), math.sin(math.radians(30.0))
+
+    def along(x, y):
+        return c * (x - 0.5) + s * (y - 0.5)
+
+    sim = sw.Simulation2D(positions=jittered(n, n, 0.3, 7),
+                          mask=lambda x, y: np.abs(-s * (x - 0.5) + c * (y - 0.5)) >= half,
+                          h0=lambda x, y: np.where(along(x, y) < 0.0, 1.0, 0.2)).run(0.1)
+    st = sim.state()
+    near = ~sim.solid & (np.abs(along(st["x"], st["y"])) < 0.35)
+    err = np.abs(st["h"] - np.interp(along(st["x"], st["y"]), xr, hr))[near]
+    masked = np.sum(err * sim.volumes[near]) / np.sum(sim.volumes[near])
+    domain = ((0.0, 1.0), (0.5 - half, 0.5 + half))
+    box = sw.Simulation2D(domain=domain, positions=jittered(n, 12, 0.3, 7, domain),
+                          h0=lambda x, y: np.where(x < 0.5, 1.0, 0.2)).run(0.1)
+    st = box.state()
+    near = np.abs(st["x"] - 0.5) < 0.35
+    err = np.abs(st["h"] - np.interp(st["x"] - 0.5, xr, hr))[near]
+    walled = np.sum(err * box.volumes[near]) / np.sum(box.volumes[near])
+    assert masked <= 1.1 * walled
+    assert abs(sim.mass_balance()["residual"]) <= 1e-13 * sim.mass()
 
 
 @pytest.mark.heavy

@@ -16,37 +16,68 @@ WHAT = ("a callable f(x, y) -> booleans, an array of booleans (or 0/1) of shape 
 
 
 def solid_mask(mask, X, Y, domain) -> np.ndarray:
-    """``mask`` -> a boolean ``(nx, ny)`` array, True at solid particles.
+    """``mask`` -> a boolean array of the shape of ``X``, True at solid particles.
 
     An image covers the domain (its top row at ``y1``, its left column at ``x0``); each
     particle takes the pixel it lies in, solid where the mean of its red, green and blue is
     below one half (of the image's range)."""
     what = WHAT.format(shape=X.shape)
+    solid_at = mask_function(mask, domain)
+    if solid_at is not None:
+        return _checked(solid_at(X.copy(), Y.copy()), X.shape, what, whole=True)
+    return _checked(mask, X.shape, what, whole=True)
+
+
+def mask_function(mask, domain):
+    """``mask`` as a function of points ``(x, y) -> booleans`` where it is one (a callable,
+    or an image: the pixel each point lies in), else ``None`` (an array of the particles)."""
     if isinstance(mask, (str, Path)):
-        return _from_image(Path(mask), X, Y, domain)
-    if callable(mask):
+        return _image_function(Path(mask), domain)
+    if not callable(mask):
+        return None
+    what = WHAT.format(shape="the points'")
+
+    def solid_at(x, y):
         try:
-            mask = mask(X.copy(), Y.copy())
+            out = mask(x, y)
         except Exception as exc:       # the user's function: say which one failed
             raise ValueError(f"mask(x, y) raised {type(exc).__name__}: {exc}") from None
+        return _checked(out, np.shape(x), what)
+
+    return solid_at
+
+
+def nearest_particle_function(points, solid):
+    """A mask known at the particles only (an array) as a function of points: each point
+    takes its nearest particle's (``scipy.spatial.cKDTree``)."""
+    from scipy.spatial import cKDTree
+    tree = cKDTree(points)
+
+    def solid_at(x, y):
+        return solid[tree.query(np.column_stack([x, y]))[1]]
+
+    return solid_at
+
+
+def _checked(values, shape, what, whole=False):
     try:
-        arr = np.asarray(mask)
+        arr = np.asarray(values)
     except Exception:
-        raise ValueError(f"mask must be {what}, got {shown(mask)}") from None
+        raise ValueError(f"mask must be {what}, got {shown(values)}") from None
     if arr.dtype != bool:
         if arr.dtype.kind not in "iuf" or not np.all(np.isin(arr, (0, 1))):
             raise ValueError(f"mask must be {what}; got values other than booleans or 0/1")
         arr = arr.astype(bool)
     try:
-        arr = np.broadcast_to(arr, X.shape).copy()
+        arr = np.broadcast_to(arr, shape).copy()
     except ValueError:
         raise ValueError(f"mask must be {what}, got shape {arr.shape}") from None
-    if arr.all():
+    if whole and arr.all():
         raise ValueError("mask makes every particle solid: no water can be anywhere")
     return arr
 
 
-def _from_image(path, X, Y, domain):
+def _image_function(path, domain):
     from matplotlib import image
     from PIL import Image          # matplotlib's own reader: the size from the header alone
     if not path.is_file():
@@ -65,9 +96,13 @@ def _from_image(path, X, Y, domain):
         raise ValueError(f"mask: {str(path)!r} is not an image matplotlib reads ({exc})") from None
     if pixels.ndim == 3:
         pixels = pixels[..., :3].mean(axis=2)
-    top = 255.0 if pixels.max() > 1.0 else 1.0
+    dark = pixels < 0.5 * (255.0 if pixels.max() > 1.0 else 1.0)
     rows, cols = pixels.shape
     (x0, x1), (y0, y1) = domain
-    col = np.clip(((X - x0) / (x1 - x0) * cols).astype(int), 0, cols - 1)
-    row = np.clip(((y1 - Y) / (y1 - y0) * rows).astype(int), 0, rows - 1)
-    return solid_mask(pixels[row, col] < 0.5 * top, X, Y, domain)
+
+    def solid_at(x, y):
+        col = np.clip(((x - x0) / (x1 - x0) * cols).astype(int), 0, cols - 1)
+        row = np.clip(((y1 - y) / (y1 - y0) * rows).astype(int), 0, rows - 1)
+        return dark[row, col]
+
+    return solid_at

@@ -6,8 +6,10 @@ The pairs, their corrected vectors and the volumes are ``plane.particles.PlanePa
 loop, the step bound's film speed, the callbacks and the mass balance are the lattice's
 (``Simulation2D``). Sides: walls and periodic (their images are pairs). Orders 1 and 2
 (MUSCL along the pair), Euler / SSP-RK2 / SSP-RK3, HLL or Rusanov, friction, rain and
-infiltration. Not yet on particles: open sides, obstacles (``mask``), MUSCL–Hancock, the
-diagonal option (the pairs are whatever the kernel reaches), the live view.
+infiltration; obstacles (``mask``: solid particles, walls at their pairs,
+``PlanePairs.build``); the view and the figures draw the particles' triangles. Not yet on
+particles: open sides, MUSCL–Hancock, the diagonal option (the pairs are whatever the kernel
+reaches).
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from ..sources.terms import SourceTerms, fields_for
 from ..stepping.integrators import STAGE_WEIGHTS, clip_weights, stage_times
 from ..validation import finite_number, magnitude_limit, plane_profile
 from .lattice import SIDES_2D
+from .obstacles import mask_function, nearest_particle_function, solid_mask
 from .particle_solver import PARTICLE_POOL, ParticleSolver, acquire_fields
 from .particles import PlanePairs, particle_set
 from .simulation import THIN, Simulation2D, parse_sides_series
@@ -54,8 +57,9 @@ class ParticleSimulation2D(Simulation2D):
     """A scene on particles anywhere in ``domain``: ``positions`` (an ``(N, 2)`` array,
     strictly inside, distinct) or ``resolution`` (a positive density of ``(x, y)``; ``n =
     (nx, ny)`` particles placed by it, ``plane.particles.place_by_resolution``). The other
-    arguments as ``Simulation2D``'s; ``state()`` gives ``(N,)`` arrays and ``volumes`` the
-    particles' ``omega_i`` (``mass = sum omega_i h_i``)."""
+    arguments as ``Simulation2D``'s (``mask``: the solid particles, ``obstacles.solid_mask``);
+    ``state()`` gives ``(N,)`` arrays and ``volumes`` the particles' ``omega_i`` (``mass =
+    sum omega_i h_i``)."""
 
     def __init__(self, domain=((0.0, 1.0), (0.0, 1.0)), n=(64, 64), *, positions=None,
                  resolution=None, topography=0.0, h0=1.0, hu0=0.0, hv0=0.0, bc="wall",
@@ -69,7 +73,7 @@ class ParticleSimulation2D(Simulation2D):
         if integrator == "hancock":
             raise ValueError("integrator='hancock' is not built on particles anywhere yet; use "
                              "'ssprk2' (the default), 'ssprk3' or 'euler'")
-        for name, value in (("mask", mask), ("far_field", far_field), ("diagonal", diagonal)):
+        for name, value in (("far_field", far_field), ("diagonal", diagonal)):
             if value is not None:
                 raise ValueError(f"{name}= is not built on particles anywhere yet (walls and "
                                  f"periodic sides); leave it out or use the lattice (n=)")
@@ -86,8 +90,13 @@ class ParticleSimulation2D(Simulation2D):
         memory.check_fits(f"{count} particles", count * (memory.PLANE_PARTICLE_BYTES
                                                          + 40 * real_bytes * 14), hint="n")
         periodic = (self.bc["left"].kind == PERIODIC, self.bc["bottom"].kind == PERIODIC)
+        self.solid, solid_at = None, None
+        if mask is not None:
+            self.solid = solid_mask(mask, points[:, 0].copy(), points[:, 1].copy(), domain)
+            solid_at = mask_function(mask, domain) or \
+                nearest_particle_function(points, self.solid)
         self.pairs = PlanePairs.build(points, domain, periodic, options.kernel,
-                                      PARTICLE_REACH * options.kappa)
+                                      PARTICLE_REACH * options.kappa, self.solid, solid_at)
         self.options, self.integrator, self.domain = options, integrator, domain
         self.diagonal = 0.0
         X, Y = points[:, 0].copy(), points[:, 1].copy()
@@ -99,7 +108,8 @@ class ParticleSimulation2D(Simulation2D):
         h = plane_profile("h0", h0, X, Y, low=0.0, limit=limit)
         hu = plane_profile("hu0", hu0, X, Y, limit=limit)
         hv = plane_profile("hv0", hv0, X, Y, limit=limit)
-        self.solid = None
+        if self.solid is not None:
+            h = np.where(self.solid, 0.0, h)        # an obstacle holds no water
         self.sources = Sources.parse((X, Y), options.g, friction=friction, rain=rain,
                                      infiltration=infiltration, limit=limit)
         self.shape = (count,)
@@ -115,7 +125,7 @@ class ParticleSimulation2D(Simulation2D):
         real = {"f64": ti.f64, "f32": ti.f32}[options.dtype]
         self._fields = fld = acquire_fields(count, self.pairs.count, options.dtype)
         weakref.finalize(self, PARTICLE_POOL.release, fld)
-        fld.write_pairs(self.pairs, count)
+        fld.write_pairs(self.pairs, count, self.solid)
         self._G = 0
         choices = Choices.of(options.replace(integrator=integrator, balance="rest"),
                              integrator=integrator, assembly="particle", reach=1, bc=(),
@@ -173,6 +183,8 @@ class ParticleSimulation2D(Simulation2D):
         limit = magnitude_limit(self.options.g, self.options.dtype)
         X, Y = self.x, self.y
         h = plane_profile("h", h, X, Y, low=0.0, limit=limit)
+        if self.solid is not None:
+            h = np.where(self.solid, 0.0, h)        # an obstacle holds no water
         hu = np.where(h > 0, plane_profile("hu", hu, X, Y, limit=limit), 0.0)
         hv = np.where(h > 0, plane_profile("hv", hv, X, Y, limit=limit), 0.0)
         before = self.mass()
@@ -191,9 +203,9 @@ class ParticleSimulation2D(Simulation2D):
 
     @property
     def fields(self):
-        raise NotImplementedError("the live view and the frame writers draw the lattice only "
-                                  "yet; on particles anywhere read state() (plot it with "
-                                  "matplotlib's tricontourf)")
+        """The particles' Taichi fields (``h``, ``hu``, ``hv``, ``Z`` as ``(N,)``: the view
+        draws them)."""
+        return self._fields
 
 
 Simulation2D.particle_class = ParticleSimulation2D

@@ -24,6 +24,7 @@ import taichi as ti
 from ..runtime.fields import size_for
 from ..runtime.pool import FieldPool
 from ..scheme.rest import RestBalance
+from .particles import WALL_FOR_A, WALL_FOR_B
 from .solver import PlaneUpdate
 
 # order 2 reconstructs no pair of a particle whose neighbourhood's depths differ by more than
@@ -40,7 +41,9 @@ class ParticleFields:
     """The particles' ``h``, ``hu``, ``hv``, ``Z``, step start, rates and volumes ``weight``,
     the pairs (members ``pair_a``, ``pair_b``, the flux's direction ``pair_e`` and weight
     ``pair_beta`` (``n / |n|``, ``|n|``), the displacement ``pair_delta``, ``b``'s reflection
-    ``pair_r``), each particle's pairs (``member_start`` .. into
+    ``pair_r``, whose wall it is ``pair_wall`` and the wall's normal ``pair_normal``),
+    ``solid`` (1 at obstacles), each particle's
+    pairs (``member_start`` .. into
     ``member_pair``, ``member_sign``), sized in size classes (``runtime.fields.size_for``) with
     the counts in use as data, and the scalars the scheme and the update read by name."""
 
@@ -53,21 +56,23 @@ class ParticleFields:
         self.size, self.pairs = particles, pairs
         self.solvers = {}
         item = 8 if dtype == "f64" else 4
-        self.bytes = particles * (12 * item + 4) + pairs * (6 * item + 8 + 8 * item) + \
+        self.bytes = particles * (12 * item + 8) + pairs * (8 * item + 12 + 8 * item) + \
             2 * pairs * 5
         fb = ti.FieldsBuilder()
         for name in ("h", "hu", "hv", "Z", "h0", "hu0", "hv0", "rh", "rhu", "rhv", "weight"):
             setattr(self, name, ti.field(real))
             fb.dense(ti.i, particles).place(getattr(self, name))
-        self.member_start = ti.field(ti.i32)
+        self.member_start, self.solid = ti.field(ti.i32), ti.field(ti.i32)
         fb.dense(ti.i, particles + 1).place(self.member_start)
-        self.pair_a, self.pair_b = ti.field(ti.i32), ti.field(ti.i32)
+        fb.dense(ti.i, particles).place(self.solid)
+        self.pair_a, self.pair_b, self.pair_wall = (ti.field(ti.i32) for _ in range(3))
         self.pair_beta = ti.field(real)
         self.pair_e, self.pair_delta = ti.Vector.field(2, real), ti.Vector.field(2, real)
-        self.pair_r = ti.Vector.field(2, real)
+        self.pair_r, self.pair_normal = ti.Vector.field(2, real), ti.Vector.field(2, real)
         # one type a block (a Vulkan buffer of i32 and f64 members misaligned them)
-        fb.dense(ti.i, pairs).place(self.pair_a, self.pair_b)
-        fb.dense(ti.i, pairs).place(self.pair_beta, self.pair_e, self.pair_delta, self.pair_r)
+        fb.dense(ti.i, pairs).place(self.pair_a, self.pair_b, self.pair_wall)
+        fb.dense(ti.i, pairs).place(self.pair_beta, self.pair_e, self.pair_delta, self.pair_r,
+                                    self.pair_normal)
         self.member_pair, self.member_sign = ti.field(ti.i32), ti.field(ti.i32)
         fb.dense(ti.i, 2 * pairs).place(self.member_pair, self.member_sign)
         self.inflow_rate, self.inflow_step, self.inflow_total = (ti.field(ti.f64) for _ in range(3))
@@ -82,9 +87,10 @@ class ParticleFields:
             fb.place(getattr(self, name))
         self._tree = fb.finalize()
 
-    def write_pairs(self, pairs, count):
+    def write_pairs(self, pairs, count, solid=None):
         """The pairs of ``plane.particles.PlanePairs`` and each particle's list of them (its
-        pairs as first member, then as second, each in the pairs' order)."""
+        pairs as first member, then as second, each in the pairs' order; a wall pair in its
+        fluid member's list alone), and ``solid`` (an ``(N,)`` boolean array, or none)."""
         P, N = pairs.count, count
         np_real = np.float64 if self.real == ti.f64 else np.float32
 
@@ -101,10 +107,15 @@ class ParticleFields:
         self.pair_e.from_numpy(padded(pairs.n / size[:, None], self.pairs, np_real))
         self.pair_delta.from_numpy(padded(pairs.delta, self.pairs, np_real))
         self.pair_r.from_numpy(padded(pairs.reflect.astype(np.float64), self.pairs, np_real))
+        self.pair_wall.from_numpy(padded(pairs.wall, self.pairs, np.int32))
+        self.pair_normal.from_numpy(padded(pairs.wall_normal, self.pairs, np_real))
         self.weight.from_numpy(padded(pairs.omega, self.size, np_real))
-        member = np.concatenate([pairs.a, pairs.b])
-        index = np.concatenate([np.arange(P), np.arange(P)])
-        sign = np.concatenate([np.ones(P), -np.ones(P)]).astype(np.int32)
+        solid = np.zeros(N, dtype=bool) if solid is None else solid
+        self.solid.from_numpy(padded(solid, self.size, np.int32))
+        listed = np.concatenate([pairs.wall != WALL_FOR_B, pairs.wall != WALL_FOR_A])
+        member = np.concatenate([pairs.a, pairs.b])[listed]
+        index = np.concatenate([np.arange(P), np.arange(P)])[listed]
+        sign = np.concatenate([np.ones(P), -np.ones(P)]).astype(np.int32)[listed]
         order = np.lexsort((index, -sign, member))
         start = np.concatenate([[0], np.cumsum(np.bincount(member, minlength=N))])
         self.member_start.from_numpy(padded(start.astype(np.int32), self.size + 1, np.int32))
@@ -136,7 +147,8 @@ def acquire_fields(count, pair_count, dtype) -> ParticleFields:
 class ParticleSolver(PlaneUpdate):
     """The kernels of one scene on particles: ``rates``, ``stage``, ``save``, ``speed``,
     ``lowest_depth`` and the shared booking (``PlaneUpdate``); sides are walls or periodic,
-    whose images the pairs hold (``fill_ghosts`` has nothing to fill)."""
+    whose images the pairs hold (``fill_ghosts`` has nothing to fill); obstacles are the
+    solid particles (``fields.solid``: no rates, no rain) and the wall pairs around them."""
 
     def __init__(self, fields, choices, bound_factor, sources=None):
         self.fields = fields
@@ -201,26 +213,52 @@ class ParticleSolver(PlaneUpdate):
         return sl_a, sl_b
 
     @ti.func
+    def _wall_state(self, p, h, hu, hv, Z):
+        """A fluid member's 1D state along wall pair ``p``'s ``e`` as its wall sees it: the
+        velocity's part normal to the wall, ``(u . nu)(nu . e)`` (``nu = pair_normal``), whose
+        mirror across the wall (``u - 2 (u . nu) nu``) differs from it along ``e`` by twice that
+        (a flow along the wall feels its pressure alone)."""
+        f = self.fields
+        nu, e = f.pair_normal[p], f.pair_e[p]
+        return self.scheme.state_of(h, (hu * nu[0] + hv * nu[1]) * (nu[0] * e[0] + nu[1] * e[1]),
+                                    Z)
+
+    @ti.func
     def _pair(self, p):
         """Pair ``p``'s 1D record along ``e`` (members ``a`` and ``b``'s image) and its
-        tangential flux ``X F^H u_t`` of the member the mass leaves."""
+        tangential flux ``X F^H u_t`` of the member the mass leaves; a wall pair's
+        (``pair_wall``) between its fluid member and that member's mirror across the wall
+        (``_wall_state``), first order: no mass, no tangential flux, the wall's pressure."""
         f = self.fields
         a, b = f.pair_a[p], f.pair_b[p]
         e = f.pair_e[p]
         hu_b, hv_b = self._image_velocity(p, b)
         st_a = self.scheme.state_of(f.h[a], f.hu[a] * e[0] + f.hv[a] * e[1], f.Z[a])
         st_b = self.scheme.state_of(f.h[b], hu_b * e[0] + hv_b * e[1], f.Z[b])
-        sl_a, sl_b = self._pair_slopes(p, a, b, st_a, st_b)
+        wall = f.pair_wall[p]
+        sl_a, sl_b = self.scheme.Slopes.zero(), self.scheme.Slopes.zero()
+        if wall == 0:
+            sl_a, sl_b = self._pair_slopes(p, a, b, st_a, st_b)
+        elif wall == WALL_FOR_A:
+            st_a = self._wall_state(p, f.h[a], f.hu[a], f.hv[a], f.Z[a])
+            st_b = self._mirror(st_a)
+        else:
+            st_b = self._wall_state(p, f.h[b], hu_b, hv_b, f.Z[b])
+            st_a = self._mirror(st_b)
         pr = self.scheme.pair(1, a, st_a, st_b, sl_a, sl_b)
         h_up, q_t = f.h[a], f.hv[a] * e[0] - f.hu[a] * e[1]
         if pr.mass < 0.0:
             h_up, q_t = f.h[b], hv_b * e[0] - hu_b * e[1]
-        return pr, pr.mass * self.scheme.velocity(h_up, q_t)
+        tangent = pr.mass * self.scheme.velocity(h_up, q_t)
+        if wall != 0:                  # a wall: no mass through it (exactly), its pressure
+            pr.mass, tangent = self.real(0.0), self.real(0.0)
+        return pr, tangent
 
     @ti.func
     def _gradients(self):
         """Order 2: every particle's gradients of ``H``, ``X``, ``u``, ``v`` (``grad f_i =
-        (1/(2 omega_i)) sum_j s n_ij (f_j - f_i)``, over the pairs' images), and ``dry`` = 1
+        (1/(2 omega_i)) sum_j s n_ij (f_j - f_i)``, over the pairs' images; across a wall
+        ``f_j`` is ``i``'s mirror's), and ``dry`` = 1
         where it or a neighbour is at most the shore depth or the shallowest of them below
         ``FILM_RATIO`` of the deepest (no reconstruction there)."""
         if ti.static(self.order == 2):
@@ -245,9 +283,17 @@ class ParticleSolver(PlaneUpdate):
                         hu_o, hv_o = r[0] * f.hu[a], r[1] * f.hv[a]
                     st_o = self.scheme.state_of(f.h[other], hu_o, f.Z[other])
                     u_o, v_o = st_o.u, self.scheme.velocity(f.h[other], hv_o)
-                    low = ti.min(low, f.h[other])
-                    high = ti.max(high, f.h[other])
                     dH, dX, du, dv = st_o.H - st_i.H, st_o.X - st_i.X, u_o - st_i.u, v_o - v_i
+                    if f.pair_wall[p] != 0:     # i's mirror across the wall: u - 2 (u . nu) nu
+                        nu = f.pair_normal[p]
+                        if f.member_sign[k] < 0:
+                            nu = ti.Vector([r[0] * nu[0], r[1] * nu[1]])
+                        normal = st_i.u * nu[0] + v_i * nu[1]
+                        dH, dX = self.real(0.0), self.real(0.0)
+                        du, dv = -2.0 * normal * nu[0], -2.0 * normal * nu[1]
+                    else:
+                        low = ti.min(low, f.h[other])
+                        high = ti.max(high, f.h[other])
                     sums += ti.Vector([dH * vec[0], dH * vec[1], dX * vec[0], dX * vec[1],
                                        du * vec[0], du * vec[1], dv * vec[0], dv * vec[1]])
                 scale = self.real(0.5) / f.weight[i]
@@ -301,6 +347,8 @@ class ParticleSolver(PlaneUpdate):
             _, rate_hu = self.scheme.balance_rates(own_x, sums_x)
             _, rate_hv = self.scheme.balance_rates(own_y, sums_y)
             inv = self.real(1.0) / f.weight[i]
+            if f.solid[i] != 0:                     # an obstacle holds no water
+                inv = self.real(0.0)
             f.rh[i] = rate_h * inv
             f.rhu[i] = (rate_hu - tan_x) * inv
             f.rhv[i] = (rate_hv - tan_y) * inv
@@ -311,7 +359,7 @@ class ParticleSolver(PlaneUpdate):
         f = self.fields
         for i in range(f.count[None]):
             f.h[i], f.hu[i], f.hv[i] = self.updated(
-                i, True, dt, a, clip_weight, (f.h[i], f.hu[i], f.hv[i]),
+                i, f.solid[i] == 0, dt, a, clip_weight, (f.h[i], f.hu[i], f.hv[i]),
                 (f.rh[i], f.rhu[i], f.rhv[i]), (f.h0[i], f.hu0[i], f.hv0[i]))
 
     @ti.kernel
@@ -349,7 +397,17 @@ class ParticleSolver(PlaneUpdate):
                     ti.sqrt(g * (f.h[a] + f.Z[a]))
                 s_b = ti.abs(self.scheme.velocity(f.h[b], hu_b * e[0] + hv_b * e[1])) + \
                     ti.sqrt(g * (f.h[b] + f.Z[b]))
+                wall = f.pair_wall[p]          # a wall pair: its fluid member's |u| + c
+                if wall == WALL_FOR_A:
+                    s_a = self.scheme.velocity(f.h[a], ti.sqrt(f.hu[a] ** 2 + f.hv[a] ** 2)) + \
+                        ti.sqrt(g * (f.h[a] + f.Z[a]))
+                    s_b = s_a
+                elif wall == WALL_FOR_B:
+                    s_b = self.scheme.velocity(f.h[b], ti.sqrt(hu_b ** 2 + hv_b ** 2)) + \
+                        ti.sqrt(g * (f.h[b] + f.Z[b]))
+                    s_a = s_b
                 total += f.pair_beta[p] * ti.max(s_a, s_b)
-            ti.atomic_max(lam, ti.cast(self.real(self.bound_factor) * total / f.weight[i],
-                                       ti.f64))
+            if f.solid[i] == 0:
+                ti.atomic_max(lam, ti.cast(self.real(self.bound_factor) * total / f.weight[i],
+                                           ti.f64))
         return lam

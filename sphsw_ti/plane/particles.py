@@ -40,6 +40,13 @@ from ..validation import integer, shown
 # the pairs' sparse LU fills superlinearly (74.7 s at 22 500 particles on this machine): a
 # larger set would run for hours or out of memory before its first step
 MAX_PARTICLES_2D = 50_000
+WALL_FOR_A, WALL_FOR_B = 1, 2    # ``PlanePairs.wall``: whose wall a pair is (0: both members')
+MASK_SAMPLING = 0.125     # an obstacle's mask is sampled along a pair at this share of d,
+RING = 32                 # ... and at this many points about where the pair enters it
+MIRROR_FLOOR = 0.25       # a wall pair's mirror image at least this share of d behind the wall
+# the walls' conditions on the vectors (``PlanePairs.build``), fewer where a particle set
+# cannot hold them all (uniformly random sets near obstacles: 4 of 40 in a seeded family)
+WALL_CONDITIONS = (("tangent", "mirror"), ("mirror",), ())
 REFINEMENTS = 8            # the pair vectors' correction: solves at most
 CLOSURE_TOL = 1e-11        # ... until each condition is below this share of sum_j |n_ij|
 
@@ -147,6 +154,20 @@ def _images(points, domain, periodic, reach):
     return np.concatenate(pos), np.concatenate(src), np.concatenate(refl).astype(np.int8)
 
 
+def _folded(at, domain, periodic):
+    """Points ``(..., 2)`` beyond the box brought back: mirrored across a wall, shifted by a
+    period; returns their ``x`` and ``y``, flattened."""
+    out = []
+    for axis, ((x0, x1), wrap) in enumerate(zip(domain, periodic)):
+        x = at[..., axis].ravel()
+        if wrap:
+            x = x0 + np.mod(x - x0, x1 - x0)
+        else:
+            x = np.where(x < x0, 2.0 * x0 - x, np.where(x > x1, 2.0 * x1 - x, x))
+        out.append(x)
+    return out
+
+
 def _close_pairs(points, targets, radius):
     """Index pairs ``(i, t)``, ``points[i]`` within ``radius`` of ``targets[t]`` (a cell list
     of cells ``radius`` wide: each point against the targets of its 3 x 3 cells)."""
@@ -197,7 +218,10 @@ class PlanePairs:
     direction ``n / |n|`` and weight ``|n|``; a self-image pair's halved), ``reflect``
     (``b``'s image's reflection per axis) and the volumes ``omega``; ``solves`` and
     ``residual`` (the largest condition's share of the particle's ``sum |n|``) say how the
-    correction went."""
+    correction went. ``wall``: 0 for a pair of two fluid particles, ``WALL_FOR_A`` where ``a``
+    sees a wall across it (``b`` solid, or an obstacle between them) and the pair is ``a``'s
+    alone, ``WALL_FOR_B`` likewise, with the wall's unit normal ``wall_normal``; and which of
+    the walls' conditions the vectors hold, ``wall_conditions`` (``build``)."""
     a: np.ndarray
     b: np.ndarray
     delta: np.ndarray
@@ -206,9 +230,36 @@ class PlanePairs:
     omega: np.ndarray
     solves: int
     residual: float
+    wall: np.ndarray = None
+    wall_normal: np.ndarray = None
+    wall_conditions: tuple = ()
+
+    def __post_init__(self):
+        if self.wall is None:
+            object.__setattr__(self, "wall", np.zeros(self.a.size, dtype=np.int8))
+        if self.wall_normal is None:
+            object.__setattr__(self, "wall_normal", np.zeros((self.a.size, 2)))
 
     @classmethod
-    def build(cls, points, domain, periodic, kernel, kappa) -> "PlanePairs":
+    def build(cls, points, domain, periodic, kernel, kappa, solid=None,
+              solid_at=None) -> "PlanePairs":
+        """The pairs of ``points`` within the kernel's reach (``kappa`` spacings, per pair the
+        mean of its members' ``d = sqrt(w)``), their corrected vectors and the volumes.
+        Obstacles: ``solid`` (an ``(N,)`` boolean array: particles that hold no water) and
+        ``solid_at`` (the mask as a function of points, ``obstacles``): a pair of two solid
+        particles is dropped; a pair of a fluid particle with a solid one is the fluid
+        member's wall (``WALL_FOR_A`` / ``WALL_FOR_B``); a pair of two fluid particles whose
+        segment meets a solid point is a wall for each, two entries with the same vector
+        (``_walls``). Each wall pair has the wall's normal where its segment enters the
+        obstacle from its fluid member, and each fluid particle's wall vectors are corrected
+        to sum along its walls' mean normal (``_tangent_rows``: a flow along a straight wall
+        then feels its pressure alone). Each fluid particle keeps its closure and linear
+        moment over all its pairs, walls included, a wall pair's neighbour in the moment its
+        mirror image across the wall (``_walls``: a flow along a wall keeps its derivative
+        along it); the lake at rest holds around obstacles (docs/plane.md §6). Where the vectors
+        cannot hold the walls' conditions (a particle left without a volume), the tangent
+        condition goes first, then the mirror in the moment (``WALL_CONDITIONS``; which held:
+        ``wall_conditions``); the closure, and so the lake at rest and the mass, always."""
         profile = kernel_profile(kernel)
         n = points.shape[0]
         area = (domain[0][1] - domain[0][0]) * (domain[1][1] - domain[1][0])
@@ -242,23 +293,48 @@ class PlanePairs:
         order = np.lexsort((m, i))
         i, m, vec, r, beta0, refl = i[order], m[order], vec[order], r[order], beta0[order], refl[order]
         scale = float(np.median(beta0)) if beta0.size else 1.0
-        vectors, solves, residual = correct_pair_vectors(
-            n, i, m, vec / mean, refl, (beta0 / scale)[:, None] * vec / r[:, None])
-        size = np.hypot(vectors[:, 0], vectors[:, 1])   # a vector corrected to ~0 carries
-        live = size > 1e-14 * float(np.max(size, initial=0.0))   # nothing: dropped
+        walls, held = None, None
+        if solid is not None:
+            walls = _walls(points, i, m, vec, d, solid, solid_at, domain, periodic)
+            held = ~solid
+        attempts = WALL_CONDITIONS if walls is not None else ((),)
+        for attempt, conditions in enumerate(attempts):
+            vec_a, vec_b, extra = vec, vec, None
+            if "mirror" in conditions:
+                vec_a, vec_b = walls["mirror_a"], walls["mirror_b"]
+            if "tangent" in conditions:
+                extra = _tangent_rows(n, i, m, refl, beta0, walls)
+            try:
+                vectors, solves, residual = correct_pair_vectors(
+                    n, i, m, vec_a / mean, refl, (beta0 / scale)[:, None] * vec / r[:, None],
+                    extra=extra, delta_b=vec_b / mean, held=held)
+                live, omega = _live_volumes(points, i, m, vectors, vec_a, vec_b, solid, w)
+                break
+            except ValueError:
+                if attempt == len(attempts) - 1:
+                    raise
         i, m, vec, refl, vectors = i[live], m[live], vec[live], refl[live], vectors[live]
-        work = np.sum(vectors * vec, axis=1)        # n . delta: tr C_i takes it at both members
-        omega = (np.bincount(i, work, minlength=n) + np.bincount(m, work, minlength=n)) / 4.0
-        if not np.all(omega > 0.0):
-            k = int(np.argmin(omega > 0.0))
-            raise ValueError(f"the particle at {tuple(float(v) for v in points[k])} gets no "
-                             f"positive volume from its corrected pair vectors (its neighbours "
-                             f"within the kernel's reach do not surround it): place the "
-                             f"particles more evenly there, or raise kappa")
+        vec_a, vec_b = vec_a[live], vec_b[live]
+        if walls is not None:
+            walls = {key: value[live] for key, value in walls.items()}
         total = math.fsum(omega)          # the volumes fill the box: sum omega = its area
         vectors, omega = vectors * (area / total), omega * (area / total)
+        wall, normal = None, None
+        if walls is not None:             # the entries: a wall pair its fluid member's alone
+            plain = ~walls["drop"] & ~walls["a"] & ~walls["b"]
+            first, second = np.flatnonzero(walls["a"]), np.flatnonzero(walls["b"])
+            index = np.concatenate([np.flatnonzero(plain), first, second])
+            wall = np.concatenate([np.zeros(plain.sum(), np.int8),
+                                   np.full(first.size, WALL_FOR_A, np.int8),
+                                   np.full(second.size, WALL_FOR_B, np.int8)])
+            normal = np.concatenate([np.zeros((plain.sum(), 2)), walls["normal_a"][first],
+                                     walls["normal_b"][second]])
+            vec = np.concatenate([vec[plain], vec_a[first], vec_b[second]])
+            order = np.lexsort((m[index], i[index]))
+            index, wall, normal, vec = index[order], wall[order], normal[order], vec[order]
+            i, m, vectors, refl = i[index], m[index], vectors[index], refl[index]
         return cls(i.astype(np.int32), m.astype(np.int32), vec, vectors, refl.astype(np.int8),
-                   omega, solves, residual)
+                   omega, solves, residual, wall, normal, conditions)
 
     @property
     def count(self) -> int:
@@ -266,18 +342,143 @@ class PlanePairs:
 
     def conditions(self) -> np.ndarray:
         """Per particle its five conditions (``_member_rows``) at the pairs' vectors, over
-        ``sum |n|``: zero to round-off after the correction."""
+        ``sum |n|`` (over the pairs it lists: a wall pair's ``delta`` is its fluid member's
+        displacement to its mirror, ``_walls``): zero to round-off after the correction (and
+        at solid particles, which list none)."""
         n = self.omega.size
         J_a, J_b = _member_rows(self.delta, self.reflect.astype(np.float64))
+        on_a = (self.wall != WALL_FOR_B).astype(np.float64)    # the members that list the pair
+        on_b = (self.wall != WALL_FOR_A).astype(np.float64)
         out = np.empty((n, 5))
-        ca = np.einsum("pkl,pl->pk", J_a, self.n)
-        cb = np.einsum("pkl,pl->pk", J_b, self.n)
+        ca = np.einsum("pkl,pl->pk", J_a, self.n) * on_a[:, None]
+        cb = np.einsum("pkl,pl->pk", J_b, self.n) * on_b[:, None]
         for k in range(5):
             out[:, k] = np.bincount(self.a, ca[:, k], minlength=n) + \
                 np.bincount(self.b, cb[:, k], minlength=n)
         size = np.sqrt(np.sum(self.n ** 2, axis=1))
-        return out / (np.bincount(self.a, size, minlength=n)
-                      + np.bincount(self.b, size, minlength=n))[:, None]
+        total = np.bincount(self.a, size * on_a, minlength=n) + \
+            np.bincount(self.b, size * on_b, minlength=n)
+        return out / np.maximum(total, np.finfo(float).tiny)[:, None]
+
+
+def _live_volumes(points, a, b, vectors, delta_a, delta_b, solid, shepard):
+    """The pairs whose corrected vector is not ~0 (``live``) and the volumes ``omega_i =
+    tr C_i / 4`` (each member with its own displacement; an obstacle's its Shepard volume:
+    its conditions are not held, it holds no water, it fills the box); a ``ValueError``
+    where a particle gets none."""
+    n = points.shape[0]
+    size = np.hypot(vectors[:, 0], vectors[:, 1])
+    live = size > 1e-14 * float(np.max(size, initial=0.0))
+    omega = (np.bincount(a[live], np.sum(vectors[live] * delta_a[live], axis=1), minlength=n)
+             + np.bincount(b[live], np.sum(vectors[live] * delta_b[live], axis=1),
+                           minlength=n)) / 4.0
+    if solid is not None:
+        omega = np.where(solid, shepard, omega)
+    if not np.all(omega > 0.0):
+        k = int(np.argmin(omega > 0.0))
+        raise ValueError(f"the particle at {tuple(float(v) for v in points[k])} gets no "
+                         f"positive volume from its corrected pair vectors (its neighbours "
+                         f"within the kernel's reach do not surround it): place the "
+                         f"particles more evenly there, or raise kappa")
+    return live, omega
+
+
+def _walls(points, a, b, delta, d, solid, solid_at, domain, periodic) -> dict:
+    """Per pair: ``drop`` (both members solid), ``a`` / ``b`` (that member is fluid and sees a
+    wall: the other is solid, or the segment between them meets a solid point), the wall's
+    unit normal into the obstacle seen from ``a`` / from ``b`` (``normal_a``, ``normal_b``,
+    in ``a``'s frame: ``_entry_normals``) and the member's displacement to its mirror image
+    across the wall, ``2 ((w - x) . nu) nu`` (``w`` where the segment enters it), in the
+    convention of ``delta`` (``mirror_a``; ``mirror_b`` is minus ``b``'s, so that ``b`` sees
+    ``-R delta`` as for any pair), ``(w - x) . nu`` at least ``MIRROR_FLOOR d`` (a particle
+    on the wall would get no volume from its walls): the wall pair's neighbour is the mirror,
+    and the vectors' linear moment is held with it (a flow along a wall keeps its derivative
+    along it)."""
+    a_solid, b_solid = solid[a], solid[b]
+    fluid = np.flatnonzero(~a_solid & ~b_solid)
+    blocked = np.zeros(a.size, dtype=bool)
+    blocked[fluid] = _entry_normals(points, a[fluid], delta[fluid], d[a[fluid]], d[b[fluid]],
+                                    domain, periodic, solid_at)[0]
+    out = {"drop": a_solid & b_solid, "a": ~a_solid & (b_solid | blocked),
+           "b": ~b_solid & (a_solid | blocked)}
+    for side, from_b in (("a", False), ("b", True)):
+        rows = np.flatnonzero(out[side])
+        normal, mirror = np.zeros((a.size, 2)), delta.copy()
+        _, normal[rows], wall_at = _entry_normals(points, a[rows], delta[rows], d[a[rows]],
+                                                  d[b[rows]], domain, periodic, solid_at, from_b)
+        start = points[a[rows]] + (delta[rows] if from_b else 0.0)
+        own = d[b[rows]] if from_b else d[a[rows]]
+        depth = np.maximum(np.sum((wall_at - start) * normal[rows], axis=1), MIRROR_FLOOR * own)
+        mirror[rows] = (-2.0 if from_b else 2.0) * depth[:, None] * normal[rows]
+        out["normal_" + side], out["mirror_" + side] = normal, mirror
+    return out
+
+
+def _entry_normals(points, a, delta, d_a, d_b, domain, periodic, solid_at, from_b=False):
+    """For segments from ``points[a]`` by ``delta``: whether each meets a solid point of
+    ``solid_at`` (samples at spacings at most ``MASK_SAMPLING`` of the members' smaller ``d``;
+    a sample beyond a wall is mirrored back, beyond a period shifted), and the unit normal
+    into the obstacle where the segment first enters it walking from its start (from its
+    end if ``from_b``): ``sum_k s_k (p_k - c)`` over ``RING`` points ``p_k`` at ``d / 2``
+    about the last fluid sample ``c`` (``s_k`` 1 where solid), or the segment's direction
+    where that sum vanishes or turns back (a ring wholly solid or fluid); and where it
+    enters (midway between the two samples)."""
+    count = a.size
+    hit, normal, wall_at = np.zeros(count, dtype=bool), np.zeros((count, 2)), np.zeros((count, 2))
+    if count == 0:
+        return hit, normal, wall_at
+    ends = np.minimum(d_a, d_b)
+    start, step = points[a], delta
+    if from_b:
+        start, step = start + step, -step
+    length = np.sqrt(np.sum(step ** 2, axis=1))
+    samples = int(min(math.ceil(float(np.max(length / ends)) / MASK_SAMPLING), 256))
+    where = np.arange(1, samples + 1) / samples
+    turn = 2.0 * np.pi * np.arange(RING) / RING
+    ring = np.column_stack([np.cos(turn), np.sin(turn)])
+    chunk = max(1, 2 ** 20 // (samples + RING))
+    for lo in range(0, count, chunk):
+        part = slice(lo, lo + chunk)
+        at = start[part, None, :] + where[None, :, None] * step[part, None, :]
+        solid = solid_at(*_folded(at, domain, periodic)).reshape(at.shape[:2])
+        hit[part] = solid.any(axis=1)
+        first = np.argmax(solid, axis=1)              # the first solid sample
+        centre = start[part] + (first / samples)[:, None] * step[part]     # the fluid one before
+        wall_at[part] = start[part] + ((first + 0.5) / samples)[:, None] * step[part]
+        around = centre[:, None, :] + 0.5 * ends[part, None, None] * ring[None, :, :]
+        inside = solid_at(*_folded(around, domain, periodic)).reshape(around.shape[:2])
+        into = inside.astype(np.float64) @ ring
+        size = np.hypot(into[:, 0], into[:, 1])
+        along = step[part] / length[part, None]
+        ok = (size > 1e-9 * RING) & (np.sum(into * along, axis=1) > 0.0)
+        normal[part] = np.where(ok[:, None], into / np.maximum(size, 1e-300)[:, None], along)
+    return hit, normal, wall_at
+
+
+def _tangent_rows(n, a, b, refl, weight, walls):
+    """The walls' extra conditions on the pair vectors: at each fluid particle ``i`` with
+    walls, ``t_i . sum_walls s n_ij = 0`` (``t_i`` normal to the mean of its walls' normals,
+    weighted by ``weight``; member ``b`` sees ``-R n``). Returns ``(E, owners)``: the rows
+    (``(rows, 2 P)``, sparse) and each row's particle."""
+    import scipy.sparse as sparse
+    first, second = np.flatnonzero(walls["a"]), np.flatnonzero(walls["b"])
+    seen_b = walls["normal_b"][second] * refl[second]          # b's normal in b's frame
+    mean = np.zeros((n, 2))
+    np.add.at(mean, a[first], weight[first, None] * walls["normal_a"][first])
+    np.add.at(mean, b[second], weight[second, None] * seen_b)
+    owners = np.flatnonzero(np.hypot(mean[:, 0], mean[:, 1]) > 0.0)
+    row_of = np.full(n, -1)
+    row_of[owners] = np.arange(owners.size)
+    tangent = np.column_stack([-mean[:, 1], mean[:, 0]])
+    tangent /= np.maximum(np.hypot(tangent[:, 0], tangent[:, 1]), 1e-300)[:, None]
+    coef_a = tangent[a[first]]                                 # t . n
+    coef_b = -tangent[b[second]] * refl[second]                # t . (-R n) = -(R t) . n
+    rows = np.concatenate([np.repeat(row_of[a[first]], 2), np.repeat(row_of[b[second]], 2)])
+    cols = np.concatenate([(2 * first[:, None] + np.arange(2)).ravel(),
+                           (2 * second[:, None] + np.arange(2)).ravel()])
+    E = sparse.csr_matrix((np.concatenate([coef_a.ravel(), coef_b.ravel()]), (rows, cols)),
+                          shape=(owners.size, 2 * a.size))
+    return E, owners
 
 
 def _member_rows(delta, refl):
@@ -294,7 +495,8 @@ def _member_rows(delta, refl):
     return J_a, J_b
 
 
-def correct_pair_vectors(n, a, b, delta, refl, vectors, tol=CLOSURE_TOL):
+def correct_pair_vectors(n, a, b, delta, refl, vectors, tol=CLOSURE_TOL, extra=None,
+                         delta_b=None, held=None):
     """The pair vectors nearest ``vectors`` (``sum |n_p - n0_p|^2 / |n0_p|``) whose
     conditions vanish at every particle (``_member_rows``): ``n = n0 + W C^T y`` with ``(C W
     C^T) y = -C n0``, solved by a sparse LU factorization (``scipy.sparse.linalg.splu``; the
@@ -303,7 +505,10 @@ def correct_pair_vectors(n, a, b, delta, refl, vectors, tol=CLOSURE_TOL):
     scene's constant ``lambda`` is in its null space), refined until the largest condition is
     below ``tol`` of the particle's ``sum |n|`` (``REFINEMENTS`` solves at most). Returns
     ``(vectors, solves, residual)``; a ``ValueError`` where it cannot (a particle whose pairs
-    do not surround it)."""
+    do not surround it). ``extra``: more conditions ``(E, owners)`` (rows on the vectors and
+    each row's particle, ``_tangent_rows``), held alike; ``delta_b``: member ``b``'s own
+    displacement where it differs from ``delta`` (a wall's mirror, ``_walls``); ``held``: the
+    particles whose conditions are held (default all; an obstacle's are not)."""
     try:
         import scipy.sparse as sparse
         import scipy.sparse.linalg as sparse_linalg
@@ -311,12 +516,21 @@ def correct_pair_vectors(n, a, b, delta, refl, vectors, tol=CLOSURE_TOL):
         raise ImportError("particles anywhere in the plane need scipy (its sparse LU solves the "
                           "pair vectors' correction): pip install 'sphsw_ti[particles]'") from None
     J_a, J_b = _member_rows(delta, refl)
+    if delta_b is not None:
+        J_b = _member_rows(delta_b, refl)[1]
     P = a.size
     rows = np.concatenate([np.repeat(5 * a[:, None] + np.arange(5), 2, axis=1).ravel(),
                            np.repeat(5 * b[:, None] + np.arange(5), 2, axis=1).ravel()])
     cols = np.tile(np.tile(2 * np.arange(P)[:, None] + np.arange(2), (1, 5)).ravel(), 2)
     C = sparse.csr_matrix((np.concatenate([J_a.ravel(), J_b.ravel()]), (rows, cols)),
                           shape=(5 * n, 2 * P))
+    owner = np.repeat(np.arange(n), 5)                 # each condition's particle
+    if held is not None:
+        rows_held = np.repeat(held, 5)
+        C, owner = C[rows_held], owner[rows_held]
+    if extra is not None:
+        C = sparse.vstack([C, extra[0]]).tocsr()
+        owner = np.concatenate([owner, extra[1]])
     w = np.sqrt(np.sum(vectors * vectors, axis=1))
     W = sparse.diags(np.repeat(w, 2))
     K = (C @ W @ C.T).tocsc()
@@ -327,7 +541,7 @@ def correct_pair_vectors(n, a, b, delta, refl, vectors, tol=CLOSURE_TOL):
     residual, lu = math.inf, None
     for solve in range(REFINEMENTS + 1):
         res = C @ out
-        residual = float(np.max(np.abs(res).reshape(n, 5) / size[:, None])) if n else 0.0
+        residual = float(np.max(np.abs(res) / size[owner], initial=0.0))
         if residual <= tol:
             return out.reshape(P, 2), solve, residual
         if solve == REFINEMENTS or not math.isfinite(residual):

@@ -105,7 +105,8 @@ PLANE_POOL = FieldPool(make=PlaneFields)     # free plane trees, with their solv
 class PlaneUpdate:
     """What the plane's solvers share after the rates: a stage's update of one particle
     (``updated``), the booking of the water through open sides (``book``, ``commit``,
-    ``discard``) and the sources' stage sums. Needs ``self.fields`` (with ``clipped``,
+    ``discard``), a wall's mirror state (``_mirror``, ``_mirror_slopes``) and the sources'
+    stage sums. Needs ``self.fields`` (with ``clipped``,
     ``thin_depth``, ``film_speed`` and the per-side ``inflow_*``), ``self.real``,
     ``self.has_sources`` and ``self.sources``."""
 
@@ -146,6 +147,22 @@ class PlaneUpdate:
                 shrink = cap / ti.sqrt(q2)
                 hu, hv = hu * shrink, hv * shrink
         return h, hu, hv
+
+    @ti.func
+    def _mirror(self, st):
+        """A state's mirror image across a wall normal to the pair: ``u`` reversed."""
+        out = st
+        out.u = -st.u
+        return out
+
+    @ti.func
+    def _mirror_slopes(self, sl):
+        """Slopes of the mirror image: ``H`` and ``X`` reversed, ``u`` (odd, reversed twice)
+        and the dry flag kept."""
+        out = sl
+        out.H = -sl.H
+        out.X = -sl.X
+        return out
 
     @ti.kernel
     def discard(self):
@@ -320,22 +337,6 @@ class PlaneSolver(PlaneUpdate):
         if ti.static(self.obstacles):
             if self.fields.solid[a, b] != 0:
                 out = self._mirror(st)
-        return out
-
-    @ti.func
-    def _mirror(self, st):
-        """A state's mirror image across a wall normal to the pair: ``u`` reversed."""
-        out = st
-        out.u = -st.u
-        return out
-
-    @ti.func
-    def _mirror_slopes(self, sl):
-        """Slopes of the mirror image: ``H`` and ``X`` reversed, ``u`` (odd, reversed twice)
-        and the dry flag kept."""
-        out = sl
-        out.H = -sl.H
-        out.X = -sl.X
         return out
 
     @ti.func
