@@ -278,3 +278,88 @@ def test_without_vulkan_the_frames_come_from_matplotlib(tmp_path):
     notices = [line for line in proc.stderr.splitlines() if line.startswith("sphsw:")]
     assert len(notices) == 1 and "matplotlib" in notices[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frame_0000.png", "frame_0001.png"]
+
+
+# ---------------------------------------------------------------- particles anywhere
+def particle_islands(seed, n=(30, 26)):
+    """``islands`` on a lattice jittered by 0.35 spacings, with a round obstacle."""
+    lattice = islands(seed, n)
+    rng = np.random.default_rng(seed)
+    (x0, x1), (y0, y1) = DOMAIN
+    dx, dy = (x1 - x0) / n[0], (y1 - y0) / n[1]
+    X, Y = lattice.x.ravel(), lattice.y.ravel()
+    points = np.column_stack([X, Y]) + 0.35 * rng.uniform(-1, 1, (X.size, 2)) * (dx, dy)
+    Z = lattice.state()["Z"].ravel()            # each particle keeps its lattice site's bed
+    return Simulation2D(DOMAIN, positions=points, topography=Z, h0=np.maximum(0.3 - Z, 0.0),
+                        mask=lambda x, y: (x - 0.5) ** 2 + (y - 1.0) ** 2 < 0.15 ** 2)
+
+
+@pytest.fixture(scope="module")
+def psim():
+    pytest.importorskip("scipy")
+    return particle_islands(7)
+
+
+def test_particles_draw_pick_and_click_without_vulkan(psim, tmp_path):
+    """On particles anywhere: the matplotlib figure and frame, a top-down pick where the
+    pinhole puts it (the nearest particle's surface), a click that adds the bump's water
+    through ``set_state`` with the balance closed."""
+    from sphsw_ti.viz.plane_plots import save_plane_figure
+    psim.reset()
+    path = save_plane_figure(psim.state(), tmp_path / "p.png", solid=psim.solid)
+    assert path.stat().st_size > 10_000
+    v = PlaneViewer(psim, renderer=PlaneRenderer(psim, backend="matplotlib"), steps_per_frame=2)
+    r = v.renderer
+    assert r.irregular and r.px.size == psim.shape[0]
+    top_down(r)
+    for cursor in ((0.5, 0.5), (0.42, 0.6), (0.6, 0.35)):
+        hit = r.pick(cursor)
+        k = int(np.argmin(np.hypot(psim.x - hit[0], psim.y - hit[1])))
+        st = psim.state()
+        z = r.exaggeration * (st["Z"][k] - psim.z_datum + st["h"][k])
+        assert np.allclose(hit, expected_top_down(r, cursor, z), atol=1e-6)
+    added = plane_view.click(v, (0.5, 0.5), height=0.2)
+    assert added > 0 and v.added_mass == added
+    v.frame()
+    assert abs(psim.mass_balance()["residual"]) <= 1e-13 * psim.mass()
+    assert "particles" in v.hud()[0] and str(psim.shape[0]) in v.hud()[0]
+
+
+def test_particle_frames_are_water_over_wet_particles_and_ground_over_dry(psim, ggui):
+    """GGUI offscreen, straight down, on particles anywhere (depth and speed colours): water
+    pixels over particles whose neighbours within 1.5 spacings are all wet, ground over
+    those whose neighbours are all dry (shores, the mesh's rim and the HUD left out)."""
+    from scipy.spatial import cKDTree
+    psim.reset()
+    r = PlaneRenderer(psim, show_window=False)
+    try:
+        top_down(r)
+        st = psim.state()
+        wet = st["h"] > 0
+        points = np.column_stack([psim.x, psim.y])
+        near = cKDTree(points).query_ball_point(points, 1.5 * r.spacing)
+        (x0, x1), (y0, y1) = DOMAIN            # the mesh's rim (the particles' hull) left out
+        inside = (np.minimum(psim.x - x0, x1 - psim.x) > 1.5 * r.spacing) & \
+            (np.minimum(psim.y - y0, y1 - psim.y) > 1.5 * r.spacing)
+        all_wet = np.array([wet[k].all() for k in near]) & ~psim.solid & inside
+        all_dry = np.array([(~wet[k]).all() and not psim.solid[k].any() for k in near]) & inside
+        Z = st["Z"] - psim.z_datum
+        z = r.exaggeration * np.where(wet, Z + st["h"], Z)
+        cam = r.camera
+        height = cam.target[2] + cam.distance - z
+        tan = math.tan(0.5 * math.radians(cam.fov))
+        cx = 0.5 + 0.5 * (psim.x - r.centre[0]) / (tan * r.res[0] / r.res[1] * height)
+        cy = 0.5 + 0.5 * (psim.y - r.centre[1]) / (tan * height)
+        col = np.floor(cx * r.res[0]).astype(int)
+        row = (r.res[1] - 1 - np.floor(cy * r.res[1])).astype(int)
+        off_hud = ~np.array([plane_view.on_hud(r, (a, b)) for a, b in zip(cx, cy)])
+        for color_by in ("depth", "speed"):
+            r.color_by = color_by
+            img = r.image([])
+            off_hud = ~np.array([plane_view.on_hud(r, (a, b)) for a, b in zip(cx, cy)])
+            inner_wet, inner_dry = all_wet & off_hud, all_dry & off_hud
+            assert inner_wet.sum() > 100 and inner_dry.sum() > 10
+            assert is_water(img[row[inner_wet], col[inner_wet]]).all()
+            assert is_ground(img[row[inner_dry], col[inner_dry]]).all()
+    finally:
+        r.close()

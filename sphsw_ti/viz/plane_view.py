@@ -7,7 +7,8 @@ higher; the free surface as a mesh over it at ``e (Z + h)``, coloured by depth o
 exaggeration, by default the one that draws the relief at ``RELIEF_SHARE`` of the box's
 larger side (at least 1). One kernel fills the vertices, normals and colours from the
 simulation's fields; lattices above ``vertex_budget`` particles are subsampled (every
-``stride``-th particle along each axis, the last row and column kept).
+``stride``-th particle along each axis, the last row and column kept); on particles anywhere
+every particle is a vertex of the particles' Delaunay triangles (``_ParticleMesh``).
 
 Stepping, the HUD figures, ``record``, ``bench`` and ``loop`` are the 1D ``Viewer``'s. Keys:
 space pause, r reset, s save, + / - steps per frame, [ / ] CFL, v depth/speed colours, p
@@ -22,7 +23,7 @@ import numpy as np
 import taichi as ti
 
 from ..validation import choice, finite_number, integer
-from .plane_plots import DEPTH_COLOURS, plane_figure
+from .plane_plots import DEPTH_COLOURS, particle_triangles, plane_figure
 from .render import BACKGROUND, GROUND, RES, FrameTarget, hud_window
 from .viewer import Viewer, hump
 from .viewer import on_key as viewer_on_key
@@ -106,6 +107,43 @@ def _colour_map(t, c0, c1, c2):
     return out
 
 
+@ti.func
+def _vertex(mesh: ti.template(), z, d, q, e, speed):
+    """One particle's terrain colour, water height and water colour (``mesh``'s scales):
+    the ground lighter higher; water at ``e (Z + h)`` coloured by depth (``speed`` 0) or
+    speed ``q / h`` (1), a dry particle's ``gap`` below the bed."""
+    ground = ti.Vector(GROUND)
+    shade = 0.8 + 0.35 * ti.min(ti.max((z - mesh.z_lo) / mesh.z_span, 0.0), 1.0)
+    zw = e * (z - mesh.gap)
+    t = 0.0
+    if d > mesh.wet:
+        zw = e * ti.max(z + d, z + mesh.gap)
+        t = d / mesh.h_ref
+        if speed:
+            t = q / d / mesh.u_ref
+    col = _colour_map(t, ti.Vector(DEPTH_COLOURS[0]), ti.Vector(DEPTH_COLOURS[1]),
+                      ti.Vector(DEPTH_COLOURS[2]))
+    if speed:
+        col = _colour_map(t, ti.Vector(SPEED_COLOURS[0]), ti.Vector(SPEED_COLOURS[1]),
+                          ti.Vector(SPEED_COLOURS[2]))
+    return ti.min(ground * shade, 1.0), zw, col
+
+
+def _surfaces(mesh, view, triangles):
+    """A mesh's vertex, normal and colour fields (``mesh.M`` terrain vertices, then as many
+    water vertices), its indices (``triangles`` of the terrain, then the same of the water)
+    and ``view``'s scales (``_vertex``)."""
+    M = mesh.M
+    mesh.vertices = ti.Vector.field(3, ti.f32, 2 * M)
+    mesh.normals = ti.Vector.field(3, ti.f32, 2 * M)
+    mesh.colours = ti.Vector.field(3, ti.f32, 2 * M)
+    mesh.indices = ti.field(ti.i32, 2 * triangles.size)
+    mesh.indices.from_numpy(np.concatenate([triangles, triangles + M]).astype(np.int32))
+    mesh.wet, mesh.h_ref, mesh.u_ref = view.wet_depth, view.h_ref, view.u_ref
+    mesh.z_lo, mesh.z_span = view.z_range[0], max(view.z_range[1] - view.z_range[0], 1e-30)
+    mesh.gap = LIFT * view.relief
+
+
 @ti.data_oriented
 class _PlaneMesh:
     """Vertex, normal and colour fields of both surfaces (``M`` terrain vertices, then ``M``
@@ -121,45 +159,25 @@ class _PlaneMesh:
             f.from_numpy(v.astype(np.int32))
         for f, v in ((self.px, px), (self.py, py)):
             f.from_numpy(v.astype(np.float32))
-        self.vertices = ti.Vector.field(3, ti.f32, 2 * M)
-        self.normals = ti.Vector.field(3, ti.f32, 2 * M)
-        self.colours = ti.Vector.field(3, ti.f32, 2 * M)
         a, b = np.meshgrid(np.arange(mx - 1), np.arange(my - 1), indexing="ij")
         v00 = (a * my + b).ravel()
         quads = np.stack([v00, v00 + my, v00 + my + 1, v00, v00 + my + 1, v00 + 1], 1).ravel()
-        self.indices = ti.field(ti.i32, 2 * quads.size)
-        self.indices.from_numpy(np.concatenate([quads, quads + M]).astype(np.int32))
-        self.wet, self.h_ref, self.u_ref = view.wet_depth, view.h_ref, view.u_ref
-        self.z_lo, self.z_span = view.z_range[0], max(view.z_range[1] - view.z_range[0], 1e-30)
-        self.gap = LIFT * view.relief
+        _surfaces(self, view, quads)
 
     @ti.kernel
     def fill(self, h: ti.template(), hu: ti.template(), hv: ti.template(), Z: ti.template(),
              e: ti.f64, speed: ti.i32):
         """Vertices at ``e Z`` and ``e (Z + h)`` (dry: ``gap`` below the bed), colours by depth
         (``speed`` 0) or speed (1), normals from the vertex grid's central differences."""
-        ground = ti.Vector(GROUND)
         for a, b in ti.ndrange(self.mx, self.my):
             i, j = self.ia[a], self.ib[b]
             z, d = ti.cast(Z[i, j], ti.f64), ti.cast(h[i, j], ti.f64)
+            q = ti.sqrt(ti.cast(hu[i, j], ti.f64) ** 2 + ti.cast(hv[i, j], ti.f64) ** 2)
             k = a * self.my + b
             x, y = self.px[a], self.py[b]
+            ground, zw, col = _vertex(self, z, d, q, e, speed)
             self.vertices[k] = ti.Vector([x, y, ti.f32(e * z)])
-            shade = 0.8 + 0.35 * ti.min(ti.max((z - self.z_lo) / self.z_span, 0.0), 1.0)
-            self.colours[k] = ti.cast(ti.min(ground * shade, 1.0), ti.f32)
-            zw = e * (z - self.gap)
-            t = 0.0
-            if d > self.wet:
-                zw = e * ti.max(z + d, z + self.gap)
-                t = d / self.h_ref
-                if speed:
-                    q = ti.sqrt(ti.cast(hu[i, j], ti.f64) ** 2 + ti.cast(hv[i, j], ti.f64) ** 2)
-                    t = q / d / self.u_ref
-            col = _colour_map(t, ti.Vector(DEPTH_COLOURS[0]), ti.Vector(DEPTH_COLOURS[1]),
-                              ti.Vector(DEPTH_COLOURS[2]))
-            if speed:
-                col = _colour_map(t, ti.Vector(SPEED_COLOURS[0]), ti.Vector(SPEED_COLOURS[1]),
-                                  ti.Vector(SPEED_COLOURS[2]))
+            self.colours[k] = ti.cast(ground, ti.f32)
             self.vertices[self.M + k] = ti.Vector([x, y, ti.f32(zw)])
             self.colours[self.M + k] = ti.cast(col, ti.f32)
         for s, a, b in ti.ndrange(2, self.mx, self.my):
@@ -171,6 +189,53 @@ class _PlaneMesh:
             zy = (self.vertices[base + a * self.my + b1].z - self.vertices[base + a * self.my + b0].z) \
                 / (self.py[b1] - self.py[b0])
             self.normals[base + a * self.my + b] = ti.Vector([-zx, -zy, 1.0]).normalized()
+
+
+@ti.data_oriented
+class _ParticleMesh:
+    """``_PlaneMesh`` on particles anywhere: a vertex per particle (``M``, then ``M`` water
+    vertices), the particles' Delaunay triangles (``particle_triangles``), normals the
+    area-weighted mean of the faces' about each vertex."""
+
+    def __init__(self, view):
+        self.M = M = view.px.size
+        self.px, self.py = ti.field(ti.f32, M), ti.field(ti.f32, M)
+        self.px.from_numpy(view.px.astype(np.float32))
+        self.py.from_numpy(view.py.astype(np.float32))
+        tri = view.triangles
+        self.T = T = tri.shape[0]
+        self.corners = ti.Vector.field(3, ti.i32, T)
+        self.corners.from_numpy(tri.astype(np.int32))
+        _surfaces(self, view, tri.ravel())
+
+    @ti.kernel
+    def fill(self, h: ti.template(), hu: ti.template(), hv: ti.template(), Z: ti.template(),
+             e: ti.f64, speed: ti.i32):
+        """``_PlaneMesh.fill`` at every particle."""
+        for k in range(self.M):
+            z, d = ti.cast(Z[k], ti.f64), ti.cast(h[k], ti.f64)
+            q = ti.sqrt(ti.cast(hu[k], ti.f64) ** 2 + ti.cast(hv[k], ti.f64) ** 2)
+            ground, zw, col = _vertex(self, z, d, q, e, speed)
+            self.vertices[k] = ti.Vector([self.px[k], self.py[k], ti.f32(e * z)])
+            self.colours[k] = ti.cast(ground, ti.f32)
+            self.vertices[self.M + k] = ti.Vector([self.px[k], self.py[k], ti.f32(zw)])
+            self.colours[self.M + k] = ti.cast(col, ti.f32)
+            self.normals[k] = ti.Vector([0.0, 0.0, 0.0])
+            self.normals[self.M + k] = ti.Vector([0.0, 0.0, 0.0])
+        for s, t in ti.ndrange(2, self.T):
+            c = self.corners[t] + s * self.M
+            face = (self.vertices[c[1]] - self.vertices[c[0]]).cross(
+                self.vertices[c[2]] - self.vertices[c[0]])
+            if face.z < 0.0:
+                face = -face
+            for m in ti.static(range(3)):
+                self.normals[c[m]] += face
+        for k in range(2 * self.M):
+            n = self.normals[k]
+            if n.norm() > 0.0:
+                self.normals[k] = n.normalized()
+            else:
+                self.normals[k] = ti.Vector([0.0, 0.0, 1.0])
 
 
 class PlaneRenderer(FrameTarget):
@@ -187,15 +252,26 @@ class PlaneRenderer(FrameTarget):
         vertex_budget = integer("vertex_budget", vertex_budget, low=4)
         self.wet_depth = finite_number("wet_depth", wet_depth, low=0.0, low_open=False)
         self.sim, self.particles = sim, particles
-        nx, ny = sim.shape
-        self.stride = stride_for((nx, ny), vertex_budget)
-        self.ia, self.ib = samples(nx, self.stride), samples(ny, self.stride)
-        (x0, x1), (y0, y1) = sim.lattice.domain
-        self.centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))
-        self.px = sim.x[self.ia, 0] - self.centre[0]
-        self.py = sim.y[0, self.ib] - self.centre[1]
-        self.px[[0, -1]] = x0 - self.centre[0], x1 - self.centre[0]
-        self.py[[0, -1]] = y0 - self.centre[1], y1 - self.centre[1]
+        self.irregular = len(sim.shape) == 1       # particles anywhere: (N,) arrays
+        if self.irregular:                         # every particle a vertex (at most 50 000)
+            (x0, x1), (y0, y1) = sim.domain
+            self.centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))
+            self.stride = 1
+            self.px, self.py = sim.x - self.centre[0], sim.y - self.centre[1]
+            self.triangles = particle_triangles(sim.x, sim.y, sim.solid)
+            self.spacing = math.sqrt(float(np.mean(sim.volumes)))
+            self._nearest = None
+        else:
+            nx, ny = sim.shape
+            self.stride = stride_for((nx, ny), vertex_budget)
+            self.ia, self.ib = samples(nx, self.stride), samples(ny, self.stride)
+            (x0, x1), (y0, y1) = sim.lattice.domain
+            self.centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))
+            self.px = sim.x[self.ia, 0] - self.centre[0]
+            self.py = sim.y[0, self.ib] - self.centre[1]
+            self.px[[0, -1]] = x0 - self.centre[0], x1 - self.centre[0]
+            self.py[[0, -1]] = y0 - self.centre[1], y1 - self.centre[1]
+            self.spacing = min(sim.dx, sim.dy)
         self.span = max(x1 - x0, y1 - y0)
         st = sim.state()
         Z = st["Z"] - sim.z_datum                               # the fields' datum (>= 0)
@@ -233,8 +309,8 @@ class PlaneRenderer(FrameTarget):
         top = e * np.where(st["h"] > self.wet_depth, Z + st["h"], Z)
         origin, d = self.camera.ray(cursor, self.res[0] / self.res[1])
         margin = 1e-6 * (np.ptp(top) + self.span)     # past a flat lake's surface
-        lo = np.array([self.px[0], self.py[0], e * Z.min() - margin])     # the bed is drawn too
-        hi = np.array([self.px[-1], self.py[-1], top.max() + margin])
+        lo = np.array([self.px.min(), self.py.min(), e * Z.min() - margin])   # the bed too
+        hi = np.array([self.px.max(), self.py.max(), top.max() + margin])
         with np.errstate(divide="ignore", invalid="ignore"):
             ta, tb = (lo - origin) / d, (hi - origin) / d
         t0 = np.nanmax(np.minimum(ta, tb))
@@ -242,15 +318,27 @@ class PlaneRenderer(FrameTarget):
         t0 = max(t0, 0.0)
         if not t1 >= t0:
             return None
-        nx, ny = sim.shape
+        if self.irregular:
+            if self._nearest is None:
+                from scipy.spatial import cKDTree
+                self._nearest = cKDTree(np.column_stack([self.px, self.py]))
+            across = int(math.sqrt(top.size))
 
-        def under(t):
-            p = origin + np.multiply.outer(t, d)
-            i = np.clip(np.floor((p[..., 0] - lo[0]) / sim.dx), 0, nx - 1).astype(int)
-            j = np.clip(np.floor((p[..., 1] - lo[1]) / sim.dy), 0, ny - 1).astype(int)
-            return p[..., 2] <= top[i, j]
+            def under(t):        # the drawn surface at the nearest particle
+                p = origin + np.multiply.outer(t, d)
+                k = self._nearest.query(p[..., :2].reshape(-1, 2))[1].reshape(p.shape[:-1])
+                return p[..., 2] <= top[k]
+        else:
+            nx, ny = sim.shape
+            across = max(nx, ny)
 
-        ts = np.linspace(t0, t1, 4 * max(nx, ny) + 2)
+            def under(t):
+                p = origin + np.multiply.outer(t, d)
+                i = np.clip(np.floor((p[..., 0] - lo[0]) / sim.dx), 0, nx - 1).astype(int)
+                j = np.clip(np.floor((p[..., 1] - lo[1]) / sim.dy), 0, ny - 1).astype(int)
+                return p[..., 2] <= top[i, j]
+
+        ts = np.linspace(t0, t1, 4 * across + 2)
         below = under(ts)
         if not below.any():
             return None
@@ -270,7 +358,7 @@ class PlaneRenderer(FrameTarget):
                 f" blue), ground brown, vertical x{self.exaggeration:.3g}")
 
     def _make_geometry(self):
-        return _PlaneMesh(self)
+        return _ParticleMesh(self) if self.irregular else _PlaneMesh(self)
 
     def _lines(self, huds):
         lines = list(huds[0]) if huds and isinstance(huds[0], (list, tuple)) else list(huds or [])
@@ -291,7 +379,7 @@ class PlaneRenderer(FrameTarget):
         scene.mesh(geo.vertices, indices=geo.indices, normals=geo.normals,
                    per_vertex_color=geo.colours, two_sided=True)
         if self.particles:
-            scene.particles(geo.vertices, 0.15 * self.stride * min(self.sim.dx, self.sim.dy),
+            scene.particles(geo.vertices, 0.15 * self.stride * self.spacing,
                             color=(0.85, 0.15, 0.1), index_offset=geo.M, index_count=geo.M)
         canvas = window.get_canvas()
         canvas.set_background_color(BACKGROUND)
@@ -300,7 +388,8 @@ class PlaneRenderer(FrameTarget):
                                    hook=self.gui_hook)
 
     def _draw_mpl(self, huds):
-        self._figure = fig = plane_figure(self.sim.state(), title=self.title)
+        self._figure = fig = plane_figure(self.sim.state(), title=self.title,
+                                          solid=getattr(self.sim, "solid", None))
         fig.suptitle("\n".join(self._lines(huds)), x=0.01, ha="left", fontsize=7,
                      family="monospace")
 
@@ -333,8 +422,8 @@ class PlaneViewer(Viewer):
 
     def hud(self):
         s, sim = self.stats, self.sim
-        nx, ny = sim.shape
-        lines = [f"t = {sim.t:.5g}   steps = {sim.steps}   {nx} x {ny} particles"
+        count = " x ".join(str(k) for k in sim.shape)
+        lines = [f"t = {sim.t:.5g}   steps = {sim.steps}   {count} particles"
                  + ("   [paused]" if self.paused else ""),
                  f"{s['steps_per_s']:.0f} steps/s   {s['fps']:.1f} fps   "
                  f"{self.steps_per_frame} steps/frame{' (auto)' if self.auto_steps else ''}   "
