@@ -152,7 +152,7 @@ class _PlaneMesh:
     def __init__(self, view):
         ia, ib, px, py = view.ia, view.ib, view.px, view.py
         self.mx, self.my = mx, my = len(ia), len(ib)
-        self.M = M = mx * my
+        self.M = mx * my
         self.ia, self.ib = ti.field(ti.i32, mx), ti.field(ti.i32, my)
         self.px, self.py = ti.field(ti.f32, mx), ti.field(ti.f32, my)
         for f, v in ((self.ia, ia), (self.ib, ib)):
