@@ -137,7 +137,13 @@ def test_run_npz_plot_round_trip_with_frames_and_gauges(tmp_path, capsys):
     (BASE + "colour = 1\n", "unknown key 'colour'; allowed in a 2D case"),
     ('description = "x"\nproblem = "dam_break"\nn = [10, 10]\n',
      "problem 'dam_break' is a 1D problem, but its n read as a 2D case's"),
-    (BASE + "[particles]\npositions = [0.1]\n", "'particles' has no meaning in a 2D case"),
+    (BASE + "[particles]\npositions = [0.1]\n", "[particles] positions must be an (N, 2) array"),
+    (BASE + "[particles]\npositions = [[0.1, 2.0]]\n", "[particles] positions must lie strictly inside"),
+    (BASE + "[particles]\nresolution = [[0.0, 1.0]]\n", "[particles] resolution is the 1D table"),
+    (BASE + "[particles]\njitter = 0.5\n", "[particles] jitter must lie in [0, 0.5)"),
+    (BASE + "[particles]\njitter = 0.2\nfile = \"p.csv\"\n", "[particles] needs exactly one of"),
+    (BASE + "[particles]\nfile = \"missing.csv\"\n", "[particles] file "),
+    (BASE + "[particles]\npositions = [[0.1, 0.2]]\nseed = 3\n", "seed goes with jitter only"),
     (BASE + "infiltration = -1e-5\n", "infiltration must be a finite number >= 0"),
     (BASE + "friction = {mannings = 0.02}\n", "friction law must be one of"),
     (BASE + "friction = {manning = -0.02}\n", "friction manning coefficient n must be >= 0"),
@@ -297,3 +303,39 @@ def test_a_case_with_an_obstacle_image_keeps_it_dry_and_closes_the_mass(tmp_path
     assert json.loads((out / "c.json").read_text())["mass_balance"]["relative"] <= 1e-13
     with pytest.raises(cases.CaseError, match="mask "):
         cases.load(write(tmp_path, BASE + 'mask = "none.png"\n', "d.toml"))
+
+
+def test_a_case_on_particles_anywhere_runs_plots_and_reruns(tmp_path, capsys):
+    """``[particles]``: a jittered lattice (seeded; ``--n`` makes a new one) and a file of
+    points run through the CLI on particles anywhere: ``(N,)`` results, the mass balance
+    closed, the figures drawn on the particles, ``--from`` the same bits; a file's points with
+    ``--n`` are refused by name."""
+    pytest.importorskip("scipy")
+    path = write(tmp_path, BASE + 'output_times = [0.025, 0.05]\nmask = "rock.png"\n'
+                 '[particles]\njitter = 0.3\nseed = 4\n')
+    from matplotlib import image
+    Y, X = np.meshgrid(np.linspace(1, -1, 64), np.linspace(-1, 1, 64), indexing="ij")
+    image.imsave(tmp_path / "rock.png", np.where((X - 0.6) ** 2 + Y ** 2 < 0.1, 0.0, 1.0),
+                 cmap="gray", vmin=0.0, vmax=1.0)
+    out = run(tmp_path, path, "--frames", "1")
+    data, record = np.load(out / "c.npz"), json.loads((out / "c.json").read_text())
+    assert data["x"].shape == (144,) and data["h"].shape == (2, 144)
+    assert record["n"] == [144] and record["mass_balance"]["relative"] <= 1e-13
+    assert (out / "c_0000.png").stat().st_size > 10_000
+    case = cases.load(path)
+    points = case.positions()
+    assert np.array_equal(points, plane_cases.jittered_lattice(case.domain, (12, 12), 0.3, 4))
+    assert case.positions(24).shape == (576, 2)
+    assert cli.main(["plot", str(out / "c.npz")]) == 0
+    again = tmp_path / "again"
+    assert cli.main(["run", "--from", str(out / "c.json"), "--out", str(again), "--no-progress"]) == 0
+    rerun = np.load(again / "c.npz")
+    assert all(np.array_equal(data[k], rerun[k]) for k in data.files if k != "case_path")
+    np.savetxt(tmp_path / "p.csv", points[::2], delimiter=",", header="x,y")
+    file_case = write(tmp_path, BASE + '[particles]\nfile = "p.csv"\n', "f.toml")
+    out = run(tmp_path / "f", file_case)
+    assert np.array_equal(np.load(out / "f.npz")["x"], points[::2, 0])
+    capsys.readouterr()
+    assert cli.main(["run", str(file_case), "--n", "20", "--out", str(tmp_path / "g"),
+                     "--no-progress"]) == 2
+    assert "n (--n) cannot change them" in capsys.readouterr().err

@@ -400,7 +400,8 @@ def cmd_run(args) -> int:
     def on_frame(sim, k):
         if case.dimension == 2:
             from ..viz.plane_plots import save_plane_figure
-            save_plane_figure(sim.state(), staged.path(k), title=case.name)
+            save_plane_figure(sim.state(), staged.path(k), title=case.name,
+                              solid=getattr(sim, "solid", None))
             return
         from ..viz.render import Renderer, hud_lines
         if not renderer:
@@ -432,7 +433,8 @@ def cmd_run(args) -> int:
         return _fail(_first_line(exc))
     err = outcome["errors"][-1] if outcome["errors"] else None
     n = outcome["n"]
-    line = (f"{case.name}: n={f'{n[0]}x{n[1]}' if case.dimension == 2 else n} "
+    shown = "x".join(str(k) for k in n) if case.dimension == 2 else n   # [N]: particles anywhere
+    line = (f"{case.name}: n={shown} "
             f"t={outcome['snapshots'][-1]['t']:g} "
             f"steps={outcome['steps']} wall={outcome['wall_time_s']:.2f}s "
             f"mass balance residual={outcome['mass_balance']['relative']:.1e}")

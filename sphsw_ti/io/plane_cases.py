@@ -24,6 +24,11 @@
     [gauges]                             # optional: t, h, hu, hv, H at the particle nearest
     points = [[1.0, 2.0], [3.0, 2.0]]    # each point (x, y); every = seconds or every_steps = k
                                          # (default: at the output times)
+    [particles]                          # optional: particles anywhere instead of the lattice,
+    file = "points.csv"                  # one of: a file of x, y rows next to the case file,
+    # positions = [[0.5, 0.5], ...]      # the points themselves, or jitter = 0.3 (seed = 1):
+                                         # the lattice of n, each particle moved by up to that
+                                         # share of a spacing per axis (walls, periodic sides)
 
 A case is 2D when its ``domain`` is a pair of ranges, its ``n`` a list, or its problem a plane
 problem. Sides (``bc``) are ``"wall"``, ``"periodic"`` (both sides of an axis),
@@ -33,20 +38,24 @@ per unit width along +x on the left and right sides, +y on the bottom and top; w
 wall elsewhere; ``{transmissive = true, segment = [a, b]}`` an open gap; ``discharge_along =
 [[s, factor], ...]`` / ``height_along`` scale the side's value along it, linearly in ``s``); a side left out of
 the table is a wall. Every key is checked on load and an unknown one is refused by name; the 1D
-keys with no meaning here are refused with the reason (``[particles]``: irregular particles are
-1D; ``[gauges] x``: gauges in the plane are points). ``[friction]``, ``rain`` and
+keys with no meaning here are refused with the reason (``[particles] resolution``: a 1D
+table; ``[gauges] x``: gauges in the plane are points). ``[friction]``, ``rain`` and
 ``infiltration`` take the 1D forms (``sources.specs``), checked on the lattice on load.
 """
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
+import numpy as np
+
 from ..plane.lattice import PlaneLattice
 from ..plane.obstacles import solid_mask
+from ..plane.particles import check_positions
 from ..plane.simulation import Simulation2D, parse_sides
 from ..run.options import Options
 from ..run.scene import Sources
@@ -56,10 +65,13 @@ from .case_keys import (CaseError, _number, data_folder, file_digest, gauge_timi
                         make_setup, run_times, tables)
 
 TOP_KEYS = {"description", "problem", "domain", "n", "t_end", "output_times", "bc", "mask",
-            "parameters", "solver", "friction", "rain", "infiltration", "topography", "gauges"}
+            "parameters", "solver", "friction", "rain", "infiltration", "topography", "gauges",
+            "particles"}
 SOURCE_KEYS = ("friction", "rain", "infiltration")
-LINE_ONLY = {"particles": "[particles] places irregular particles, which are 1D only; the "
-                          "plane runs its Cartesian lattice"}
+PARTICLE_FORMS = ("file", "positions", "jitter")     # [particles]: exactly one of these
+PARTICLE_KEYS = {*PARTICLE_FORMS, "seed"}
+MAX_JITTER = 0.5
+MAX_PARTICLE_FILE_BYTES = 8 * 2 ** 20    # 50 000 rows of two numbers fit many times over
 GAUGE_KEYS = {"points", "every", "every_steps"}
 PLANE_BALANCES = ("auto", "rest")                     # what Simulation2D builds (its checks)
 PLANE_INTEGRATORS = ("auto", "euler", "ssprk2", "ssprk3")
@@ -95,6 +107,7 @@ class PlaneCase:
     profile: object = None    # a plane_profiles.PlaneProfile from [topography] file
     mask: str = None          # an image of the obstacles (its path), from mask = "file.png"
     gauges: dict = None       # {"points": [(x, y), ...], "every": s or None, "every_steps": k}
+    particles: dict = None    # [particles]: {"positions": (N, 2)} or {"jitter": a, "seed": k}
     base: str = None
     data: dict = None
     digest: str = None
@@ -170,17 +183,98 @@ class PlaneCase:
                 out[key] = getattr(self, key)
         return out
 
+    def positions(self, n=None):
+        """The case's particles anywhere (``[particles]``) as an ``(N, 2)`` array, or None on
+        the lattice: a file's or the table's points (``n`` may not change them), or the
+        lattice of ``n`` (``lattice_n``) jittered by ``jitter`` spacings (seeded)."""
+        if self.particles is None:
+            return None
+        if "positions" in self.particles:
+            if n is not None:
+                raise CaseError(f"{self.source or self.name}: its [particles] are given points; "
+                                f"n (--n) cannot change them (use [particles] jitter for a "
+                                f"lattice of n)")
+            return self.particles["positions"]
+        return jittered_lattice(self.domain, self.lattice_n(n), self.particles["jitter"],
+                                self.particles["seed"])
+
     def simulation(self, n=None) -> Simulation2D:
         """The ``Simulation2D`` of this case, optionally at another ``n`` (a pair, or one
-        number: ``lattice_n``), its lattice and memory checked first."""
+        number: ``lattice_n``), its lattice and memory checked first; on the case's particles
+        anywhere where it has ``[particles]``."""
+        points = self.positions(n)
         n = self.lattice_n(n)
         self.check_lattice(n)
-        self.check_memory(n)
+        self.check_memory(n if points is None else (points.shape[0], 1))
+        where = {} if points is None else {"positions": points}
         try:
             return Simulation2D(self.domain, n, options=self.options, bc_base=self.base,
-                                **self.scene())
+                                **where, **self.scene())
         except ValueError as exc:
             raise CaseError(f"{self.source or self.name}: {exc}") from None
+
+
+def jittered_lattice(domain, n, jitter, seed) -> np.ndarray:
+    """The cell centres of the ``n = (nx, ny)`` lattice of ``domain``, each moved by a
+    uniform draw of up to ``jitter`` spacings per axis (``numpy.random.default_rng(seed)``):
+    ``(nx ny, 2)`` in the lattice's order (``i`` major)."""
+    (x0, x1), (y0, y1) = domain
+    nx, ny = n
+    dx, dy = (x1 - x0) / nx, (y1 - y0) / ny
+    X, Y = np.meshgrid(x0 + (np.arange(nx) + 0.5) * dx, y0 + (np.arange(ny) + 0.5) * dy,
+                       indexing="ij")
+    points = np.column_stack([X.ravel(), Y.ravel()])
+    rng = np.random.default_rng(seed)
+    return points + jitter * rng.uniform(-1.0, 1.0, points.shape) * np.array([dx, dy])
+
+
+def _particles(path, table, base, files, domain):
+    """``[particles]``: exactly one of ``file`` (x, y rows, comma or space separated, ``#``
+    comments; its digest recorded), ``positions`` (a list of ``[x, y]``) or ``jitter`` (with
+    ``seed``, default 0); the points checked as ``Simulation2D`` checks them."""
+    if not isinstance(table, dict):
+        raise CaseError(f"{path}: [particles] must be a table (file, positions or jitter)")
+    if "resolution" in table:
+        raise CaseError(f"{path}: [particles] resolution is the 1D table [[x, r], ...]; in a 2D "
+                        f"case give file, positions or jitter (Simulation2D's resolution= is "
+                        f"a function, API only: case files run no code)")
+    unknown = sorted(set(table) - PARTICLE_KEYS)
+    forms = [key for key in PARTICLE_FORMS if key in table]
+    if unknown or len(forms) != 1:
+        raise CaseError(f"{path}: [particles] needs exactly one of {list(PARTICLE_FORMS)} (and "
+                        f"seed with jitter){'; unknown key ' + repr(unknown[0]) if unknown else ''}")
+    if forms[0] == "jitter":
+        jitter = _number(path, "[particles] jitter", table["jitter"])
+        if not 0.0 <= jitter < MAX_JITTER:
+            raise CaseError(f"{path}: [particles] jitter must lie in [0, {MAX_JITTER}) spacings, "
+                            f"got {jitter!r}")
+        seed = _number(path, "[particles] seed", table.get("seed", 0), int)
+        if seed < 0:
+            raise CaseError(f"{path}: [particles] seed must be a non-negative integer, got {seed}")
+        return {"jitter": jitter, "seed": seed}
+    if "seed" in table:
+        raise CaseError(f"{path}: [particles] seed goes with jitter only")
+    if forms[0] == "file":
+        name = table["file"]
+        if not isinstance(name, str):
+            raise CaseError(f"{path}: [particles] file must be a file name, got {name!r}")
+        target = base / name
+        try:
+            files["particles"] = {"path": name, "sha256": file_digest(target)}
+            if target.stat().st_size > MAX_PARTICLE_FILE_BYTES:
+                raise ValueError(f"{target}: {target.stat().st_size} bytes; a particle file may "
+                                 f"have at most {MAX_PARTICLE_FILE_BYTES}")
+            text = target.read_text()
+            points = np.loadtxt(io.StringIO(text.replace(",", " ")), ndmin=2)
+        except (OSError, ValueError, UnicodeDecodeError) as exc:
+            why = exc if isinstance(exc, ValueError) else f"{target}: cannot read ({exc})"
+            raise CaseError(f"{path}: [particles] file {why}") from None
+    else:
+        points = table["positions"]
+    try:
+        return {"positions": check_positions(points, domain)}
+    except ValueError as exc:
+        raise CaseError(f"{path}: [particles] {exc}") from None
 
 
 def _pairs(domain) -> tuple:
@@ -321,8 +415,6 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
                         f"{' and '.join(marks)} read as a 2D case's "
                         f"({', '.join(forms[k] for k in marks)}); a 1D case has n = <integer> "
                         f"and domain = [x0, x1]")
-    for key in sorted(set(data) & set(LINE_ONLY)):
-        raise CaseError(f"{path}: {key!r} has no meaning in a 2D case: {LINE_ONLY[key]}")
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
         raise CaseError(f"{path}: unknown key {unknown[0]!r}; allowed in a 2D case: "
@@ -348,23 +440,26 @@ def from_data(data, path, *, base=None, allow_code=False, digest=None, force=Fal
     files = {}
     profile = _topography(path, data["topography"], base, files) if "topography" in data else None
     gauges = _gauges(path, data["gauges"], domain, t_end, times) if "gauges" in data else None
+    particles = _particles(path, data["particles"], base, files, domain) \
+        if "particles" in data else None
     case = PlaneCase(name=Path(path.name).stem, description=str(data["description"]),
                      problem=problem, domain=domain, n=n, t_end=t_end, output_times=times, bc=bc,
                      parameters=parameters, options=options, diagonal=diagonal, source=path,
                      friction=data.get("friction"), rain=data.get("rain"),
                      infiltration=data.get("infiltration"), profile=profile,
                      mask=_mask(path, data["mask"], base, files) if "mask" in data else None,
-                     gauges=gauges, base=str(base), data=data, digest=digest, files=files,
-                     allow_code=allow_code, force=force)
-    check_profiles(path, case.scene(setup), lattice, limit, options.g)
+                     gauges=gauges, particles=particles, base=str(base), data=data,
+                     digest=digest, files=files, allow_code=allow_code, force=force)
+    check_profiles(path, case.scene(setup), lattice, limit, options.g, case.positions())
     return case
 
 
-def check_profiles(path, scene, lattice, limit, g):
-    """The scene's profiles and sources on the lattice, checked as ``Simulation2D`` will check
-    them (``validation.plane_profile``: finite, ``h0 >= 0``, within ``limit``;
-    ``run.scene.Sources``), before Taichi."""
-    X, Y = lattice.grid()
+def check_profiles(path, scene, lattice, limit, g, positions=None):
+    """The scene's profiles and sources on the lattice (or at ``positions``, particles
+    anywhere), checked as ``Simulation2D`` will check them (``validation.plane_profile``:
+    finite, ``h0 >= 0``, within ``limit``; ``run.scene.Sources``), before Taichi."""
+    X, Y = lattice.grid() if positions is None else (positions[:, 0].copy(),
+                                                     positions[:, 1].copy())
     try:
         for name in ("topography", "h0", "hu0", "hv0"):
             plane_profile(name, scene[name], X, Y, low=0.0 if name == "h0" else None, limit=limit)

@@ -124,8 +124,9 @@ def estimate_steps(sim, t_final: float) -> float:
 
 
 def particle_count(sim) -> int:
-    """The particles of a ``Simulation`` (``n``) or a ``Simulation2D`` (``nx ny``)."""
-    return sim.n if hasattr(sim, "n") else sim.shape[0] * sim.shape[1]
+    """The particles of a ``Simulation`` (``n``) or a ``Simulation2D`` (``nx ny``, or ``N``
+    on particles anywhere)."""
+    return sim.n if hasattr(sim, "n") else math.prod(sim.shape)
 
 
 def check_budget(sim, t_final: float, frames=None, *, force=False, case=None):
@@ -317,8 +318,8 @@ def _check_record(json_path, rec):
         if not ok:
             raise ValueError(f"--from {json_path}: not a results JSON of sphsw run ({field} must "
                              f"be {what})")
-    def lattice(v):          # a 1D run's n, or a 2D run's [nx, ny]
-        for m in (v if isinstance(v, list) and len(v) == 2 else [v]):
+    def lattice(v):          # a 1D run's n, a 2D run's [nx, ny], or none (given particles)
+        for m in (v if isinstance(v, list) and len(v) == 2 else [] if v is None else [v]):
             integer("n", m, low=1)
     for key, check in (("n", lattice),
                        ("t_end", lambda v: finite_number("t_end", v, low=0.0, low_open=False)),
@@ -431,25 +432,37 @@ def plane_balance(bal: dict) -> dict:
             "relative": abs(bal["residual"]) / scale}
 
 
+def _rerun_n(case, n, shape):
+    """The ``n`` a rerun (``--from``) gives ``case``: the lattice's shape, a jittered set's
+    lattice (``[particles] jitter``), none for particles given as points."""
+    particles = getattr(case, "particles", None)
+    if particles is None:
+        return shape
+    return None if "positions" in particles else [int(v) for v in case.lattice_n(n)]
+
+
 def run_plane_case(case, *, n=None, t_end=None, on_output=None, frames=None, on_frame=None,
                    progress=None, sim=None) -> dict:
     """``run_case`` of a 2D case: the same march (``march``), the plane's records: ``n`` as
     ``[nx, ny]``, ``mass_balance`` (``plane_balance``) at the end and at each output time
     (``mass_at_outputs``), the errors against the exact solution where it applies
-    (``error_norms`` over the cells: the lattice is uniform; ``shoreline``, the
-    ``shoreline_offset`` in spacings, where the problem knows its exact shoreline)."""
+    (``error_norms`` over the cells: the lattice is uniform; on particles anywhere weighted by
+    their volumes; ``shoreline``, the ``shoreline_offset`` in spacings (on particles the mean
+    spacing ``sqrt(mean omega)``), where the problem knows its exact shoreline)."""
     setup, (exact_applies, exact_why), t_final, times, sim = _prepare(case, n, t_end, frames, sim)
     errors, at_outputs = [], []
+    volumes = getattr(sim, "volumes", None)        # particles anywhere: omega_i weigh the L1
+    spacing = math.sqrt(float(np.mean(volumes))) if volumes is not None else max(sim.dx, sim.dy)
 
     def measure(sim, st):
         at_outputs.append({"t": st["t"], **plane_balance(sim.mass_balance())})
         if exact_applies:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 h_ex = np.asarray(setup.exact(st["x"], st["y"], st["t"])[0], dtype=np.float64)
-            errors.append({"t": st["t"], **error_norms(st["h"], h_ex)})
+            errors.append({"t": st["t"], **error_norms(st["h"], h_ex, volumes)})
             if setup.shore is not None:      # in spacings (the larger of dx, dy)
                 errors[-1]["shoreline"] = shoreline_offset(
-                    st["h"], setup.shore(st["x"], st["y"], st["t"]), max(sim.dx, sim.dy))
+                    st["h"], setup.shore(st["x"], st["y"], st["t"]), spacing)
         if on_output is not None:
             on_output(sim, st)
     gauges = PlaneGauges(sim, case.gauges["points"]) if case.gauges else None
@@ -465,7 +478,8 @@ def run_plane_case(case, *, n=None, t_end=None, on_output=None, frames=None, on_
            "bc_events": [f"{s}: {t}" for s, t in sim.bc_events],
            "integrator": sim.integrator,
            "exact": {"applies": exact_applies, "why": exact_why},
-           "run": {"n": shape, "t_end": t_final, "output_times": outputs, "frames": frames},
+           "run": {"n": _rerun_n(case, n, shape), "t_end": t_final, "output_times": outputs,
+                   "frames": frames},
            "case_file": case_record(case)}
     if gauges is not None:
         out["gauges"] = gauges.arrays()

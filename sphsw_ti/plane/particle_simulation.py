@@ -73,8 +73,8 @@ class ParticleSimulation2D(Simulation2D):
         if integrator == "hancock":
             raise ValueError("integrator='hancock' is not built on particles anywhere yet; use "
                              "'ssprk2' (the default), 'ssprk3' or 'euler'")
-        for name, value in (("far_field", far_field), ("diagonal", diagonal)):
-            if value is not None:
+        for name, value in (("far_field", far_field), ("diagonal", diagonal or None)):
+            if value is not None:          # (diagonal = 0, the lattice's default, means none)
                 raise ValueError(f"{name}= is not built on particles anywhere yet (walls and "
                                  f"periodic sides); leave it out or use the lattice (n=)")
         domain = _box(domain)

@@ -47,8 +47,8 @@ def load_results(path) -> dict:
     if missing:
         raise ValueError(f"{path}: not a results .npz (missing {', '.join(missing)})")
     k = out["times"].size
-    if plane:           # a 2D run's: (nx, ny) lattices, (k, nx, ny) states
-        grid = out["x"].shape if out["x"].ndim == 2 else (-1, -1)
+    if plane:           # a 2D run's: (nx, ny) lattices, (k, nx, ny) states; (N,), (k, N)
+        grid = out["x"].shape if out["x"].ndim in (1, 2) else (-1, -1)    # on particles
         shapes = {"x": grid, "y": grid, "Z": grid, "times": (k,), "h": (k, *grid),
                   "hu": (k, *grid), "hv": (k, *grid)}
     else:
