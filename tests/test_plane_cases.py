@@ -309,7 +309,8 @@ def test_a_case_on_particles_anywhere_runs_plots_and_reruns(tmp_path, capsys):
     """``[particles]``: a jittered lattice (seeded; ``--n`` makes a new one) and a file of
     points run through the CLI on particles anywhere: ``(N,)`` results, the mass balance
     closed, the figures drawn on the particles, ``--from`` the same bits; a file's points with
-    ``--n`` are refused by name."""
+    ``--n``, a jittered set over the particles' cap and a run over the work budget are refused
+    by name (the last two raised IndexError and MemoryError first)."""
     pytest.importorskip("scipy")
     path = write(tmp_path, BASE + 'output_times = [0.025, 0.05]\nmask = "rock.png"\n'
                  '[particles]\njitter = 0.3\nseed = 4\n')
@@ -339,3 +340,8 @@ def test_a_case_on_particles_anywhere_runs_plots_and_reruns(tmp_path, capsys):
     assert cli.main(["run", str(file_case), "--n", "20", "--out", str(tmp_path / "g"),
                      "--no-progress"]) == 2
     assert "n (--n) cannot change them" in capsys.readouterr().err
+    for extra, message in ((["--n", "300"], "jitters 90000 particles; particles anywhere take at "
+                            "most 50000"), (["--t-end", "1e7"], "at n=[144] needs about")):
+        assert cli.main(["run", str(path), *extra, "--out", str(tmp_path / "h"),
+                         "--no-progress"]) == 2
+        assert message in capsys.readouterr().err

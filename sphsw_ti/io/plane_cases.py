@@ -55,7 +55,7 @@ import numpy as np
 
 from ..plane.lattice import PlaneLattice
 from ..plane.obstacles import solid_mask
-from ..plane.particles import check_positions
+from ..plane.particles import MAX_PARTICLES_2D, check_positions
 from ..plane.simulation import Simulation2D, parse_sides
 from ..run.options import Options
 from ..run.scene import Sources
@@ -195,7 +195,11 @@ class PlaneCase:
                                 f"n (--n) cannot change them (use [particles] jitter for a "
                                 f"lattice of n)")
             return self.particles["positions"]
-        return jittered_lattice(self.domain, self.lattice_n(n), self.particles["jitter"],
+        nx, ny = self.lattice_n(n)
+        if nx * ny > MAX_PARTICLES_2D:      # before the points are made
+            raise CaseError(f"{self.source or self.name}: n = [{nx}, {ny}] jitters {nx * ny} "
+                            f"particles; particles anywhere take at most {MAX_PARTICLES_2D}")
+        return jittered_lattice(self.domain, (nx, ny), self.particles["jitter"],
                                 self.particles["seed"])
 
     def simulation(self, n=None) -> Simulation2D:

@@ -141,7 +141,7 @@ def check_budget(sim, t_final: float, frames=None, *, force=False, case=None):
         return steps
     count = particle_count(sim)
     if not steps * count <= MAX_WORK:
-        shown = sim.n if hasattr(sim, "n") else f"[{sim.shape[0]}, {sim.shape[1]}]"
+        shown = sim.n if hasattr(sim, "n") else f"[{', '.join(str(k) for k in sim.shape)}]"
         raise ValueError(f"t_end={t_final:g} at n={shown} needs about {steps:.3g} steps "
                          f"({steps * count:.3g} particle-steps; the limit is {MAX_WORK:.0e}, "
                          f"about an hour at 25 M/s); lower --t-end or --n, or pass --force")

@@ -30,7 +30,7 @@ from ..validation import finite_number, magnitude_limit, plane_profile
 from .lattice import SIDES_2D
 from .obstacles import mask_function, nearest_particle_function, solid_mask
 from .particle_solver import PARTICLE_POOL, ParticleSolver, acquire_fields
-from .particles import PlanePairs, particle_set
+from .particles import WALL_FOR_A, WALL_FOR_B, PlanePairs, particle_set
 from .simulation import THIN, Simulation2D, parse_sides_series
 
 # the kernel's support on particles anywhere, in units of the options' ``kappa``: at
@@ -140,9 +140,9 @@ class ParticleSimulation2D(Simulation2D):
                                                           STAGE_WEIGHTS[integrator])
             self._solver = fld.solvers[key] = ParticleSolver(fld, choices, bound_factor, terms)
         # each particle's sum |n_ij| over omega_i: what its step bound multiplies the speeds by
-        size = np.hypot(self.pairs.n[:, 0], self.pairs.n[:, 1])
-        sums = np.bincount(self.pairs.a, size, minlength=count) + \
-            np.bincount(self.pairs.b, size, minlength=count)
+        size = np.hypot(self.pairs.n[:, 0], self.pairs.n[:, 1])     # over the pairs each lists
+        sums = np.bincount(self.pairs.a, size * (self.pairs.wall != WALL_FOR_B), minlength=count) \
+            + np.bincount(self.pairs.b, size * (self.pairs.wall != WALL_FOR_A), minlength=count)
         self._lam_floor, self._rain_depth = 0.0, 0.0
         if spec is not None and spec.rain:
             self._rain_depth = max(float(Z.max()) - self.z_datum, h_scale)

@@ -295,6 +295,10 @@ class PlanePairs:
         scale = float(np.median(beta0)) if beta0.size else 1.0
         walls, held = None, None
         if solid is not None:
+            if solid_at is None:
+                raise ValueError("PlanePairs.build: solid needs solid_at, the mask as a "
+                                 "function of points (obstacles.mask_function, or "
+                                 "obstacles.nearest_particle_function for an array)")
             walls = _walls(points, i, m, vec, d, solid, solid_at, domain, periodic)
             held = ~solid
         attempts = WALL_CONDITIONS if walls is not None else ((),)
